@@ -1,0 +1,38 @@
+# Fresh machine: `make test` or `make bench` sets up .venv and runs.
+PY ?= python3
+VENV := .venv
+BIN := $(VENV)/bin
+STAMP := $(VENV)/.installed
+PIP := $(BIN)/pip install -c constraints.txt
+
+.PHONY: install test bench tables lint clean
+
+install: $(STAMP)
+
+$(STAMP): pyproject.toml constraints.txt
+	test -x $(BIN)/python || $(PY) -m venv $(VENV)
+	$(BIN)/pip install -q --upgrade pip
+	$(PIP) -q torch==2.13.0
+	$(PIP) -q -e ".[ray,dev]"
+	touch $(STAMP)
+
+test: install
+	$(BIN)/python -m pytest -q tests
+
+bench: install
+	$(BIN)/rider-bench run --world marsh
+	$(BIN)/rider-bench table --world marsh --paper
+
+# The full paper protocol: both worlds, every planner, 5 trials, 2 workers.
+tables: install
+	$(BIN)/rider-bench run --world urban --workers 2
+	$(BIN)/rider-bench run --world marsh --workers 2
+	$(BIN)/rider-bench table --paper --format md --out results/tables
+	$(BIN)/rider-bench plot trajectories --world urban
+	$(BIN)/rider-bench plot trajectories --world marsh
+
+lint: install
+	$(BIN)/ruff check .
+
+clean:
+	rm -rf $(VENV) build *.egg-info

@@ -113,9 +113,16 @@ class Action:
 class Planner(Protocol):
     """What the benchmark calls. A plugin only needs these three members.
 
+    Construction: the registry calls ``Class()`` with no arguments (``Class(checkpoint=path)``
+    when the user names a checkpoint), so every constructor argument needs a default, and
+    the default loads the planner's shipped checkpoint, if it has one.
+
     Optional members the harness uses when present:
-      * ``checkpoint_path() -> pathlib.Path | None``: weights this planner loads (hashed into the trial key).
-      * ``config() -> dict``: hyper-parameters (hashed into the trial key).
+      * class attribute ``default_checkpoint: pathlib.Path | None``: the shipped weights, so
+        `rider-bench planners` can say whether they exist without building the planner.
+      * ``checkpoint_path() -> pathlib.Path | None``: weights this instance loaded (its sha256
+        goes into the trial key, so retrained weights never mix with old results).
+      * ``config() -> dict``: JSON-able hyper-parameters (hashed into the trial key).
       * ``close() -> None``: release resources after the last trial.
     """
 

@@ -1,0 +1,252 @@
+"""The results store: one SQLite row per finished trial, keyed so that a rerun skips what is done.
+
+SQLite (stdlib) in WAL mode; every finished trial is written in its own transaction, so a run
+killed at any moment keeps every trial it finished and nothing half-written. Only the runner's
+parent process writes; tables and plots read through :meth:`Store.trials`.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import sqlite3
+from collections.abc import Iterable
+from dataclasses import astuple, dataclass, fields
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from rider_bench.errors import UserError
+from rider_bench.trial import TrialResult
+
+DEFAULT_DB = Path("results/rider_bench.sqlite")
+SCHEMA_VERSION = 1
+
+
+@dataclass(frozen=True)
+class TrialKey:
+    """What makes two trials the same trial. `seed` is the trial's own (derived) seed."""
+
+    world: str
+    section: str
+    planner: str
+    config_hash: str
+    checkpoint_sha: str
+    trial_index: int
+    seed: int
+    obs_hz: float
+    control_hz: float
+    route_length: float  # metres of route actually driven (after --route-length truncation)
+
+
+KEY_COLUMNS = tuple(f.name for f in fields(TrialKey))
+
+
+@dataclass(frozen=True)
+class TrialProvenance:
+    """Where and how a trial ran; stored beside the result, not part of the key."""
+
+    code_version: str
+    host: str
+    started_at: str  # ISO 8601 UTC
+    run_seed: int  # the --seed the trial seed was derived from
+    planner_target: str  # "module:Class" that was instantiated
+    planner_config: str  # JSON of planner.config()
+    episode_config: str  # JSON of the EpisodeConfig
+
+
+# Column name -> SQLite type, in the order Store.trials() returns them.
+RESULT_COLUMNS: dict[str, str] = {
+    "outcome": "TEXT NOT NULL",
+    "reason": "TEXT NOT NULL",
+    "distance": "REAL",
+    "time": "REAL",
+    "n_acts": "INTEGER",
+    "n_frames": "INTEGER",
+    "n_clamped": "INTEGER",
+    "achieved_control_hz": "REAL",
+    "act_ms_frame_p50": "REAL",
+    "act_ms_none_p50": "REAL",
+    "act_ms_frame_p95": "REAL",
+    "act_ms_none_p95": "REAL",
+    "act_ms_max": "REAL",
+    "wall_time": "REAL",
+    "error": "TEXT",
+    "final_goal_distance": "REAL",
+    "path": "TEXT",  # JSON list of [x, y]
+}
+PROVENANCE_COLUMNS = tuple(f.name for f in fields(TrialProvenance))
+KEY_TYPES = {
+    "world": "TEXT NOT NULL",
+    "section": "TEXT NOT NULL",
+    "planner": "TEXT NOT NULL",
+    "config_hash": "TEXT NOT NULL",
+    "checkpoint_sha": "TEXT NOT NULL",
+    "trial_index": "INTEGER NOT NULL",
+    "seed": "INTEGER NOT NULL",
+    "obs_hz": "REAL NOT NULL",
+    "control_hz": "REAL NOT NULL",
+    "route_length": "REAL NOT NULL",
+}
+ALL_COLUMNS = KEY_COLUMNS + tuple(RESULT_COLUMNS) + PROVENANCE_COLUMNS + ("stored_at",)
+
+
+def _percentile(values: list[float], q: float) -> float | None:
+    return float(np.percentile(values, q)) if values else None
+
+
+def _finite_or_none(value: float) -> float | None:
+    return float(value) if value is not None and np.isfinite(value) else None
+
+
+def path_to_json(path: np.ndarray) -> str:
+    points = np.asarray(path, dtype=float).reshape(-1, 2)
+    return json.dumps(np.round(points, 2).tolist())
+
+
+def parse_path(text: str | None) -> np.ndarray:
+    """The (M, 2) array of a stored `path` cell."""
+    if not text:
+        return np.zeros((0, 2))
+    return np.asarray(json.loads(text), dtype=float).reshape(-1, 2)
+
+
+def result_row(result: TrialResult) -> dict:
+    """A TrialResult as the store's result columns."""
+    all_ms = list(result.act_ms_frame) + list(result.act_ms_none)
+    return {
+        "outcome": result.outcome,
+        "reason": result.reason,
+        "distance": _finite_or_none(result.distance),
+        "time": _finite_or_none(result.time),
+        "n_acts": int(result.n_acts),
+        "n_frames": int(result.n_frames),
+        "n_clamped": int(result.n_clamped),
+        "achieved_control_hz": _finite_or_none(result.achieved_control_hz)
+        if np.isfinite(result.time) else None,
+        "act_ms_frame_p50": _percentile(result.act_ms_frame, 50),
+        "act_ms_none_p50": _percentile(result.act_ms_none, 50),
+        "act_ms_frame_p95": _percentile(result.act_ms_frame, 95),
+        "act_ms_none_p95": _percentile(result.act_ms_none, 95),
+        "act_ms_max": max(all_ms) if all_ms else None,
+        "wall_time": _finite_or_none(result.wall_time),
+        "error": result.error,
+        "final_goal_distance": _finite_or_none(result.final_goal_distance),
+        "path": path_to_json(result.path),
+    }
+
+
+class Store:
+    """A SQLite file of trial rows. Use as a context manager or call close()."""
+
+    def __init__(self, path: str | Path = DEFAULT_DB) -> None:
+        self.path = Path(path)
+        if self.path.is_dir():
+            raise UserError(f"--db {self.path} is a directory, expected a .sqlite file path")
+        if not self.path.parent.is_dir():
+            raise UserError(f"--db directory {self.path.parent} does not exist")
+        if not os.access(self.path.parent, os.W_OK):
+            raise UserError(f"--db directory {self.path.parent} is not writable")
+        try:
+            # isolation_level=None: we open and commit transactions explicitly.
+            self._db = sqlite3.connect(str(self.path), timeout=30.0, isolation_level=None)
+            self._db.execute("PRAGMA journal_mode=WAL")
+            self._db.execute("PRAGMA synchronous=FULL")
+            self._create_schema()
+        except sqlite3.DatabaseError as exc:
+            raise UserError(f"cannot use database {self.path}: {exc}") from None
+
+    def _create_schema(self) -> None:
+        columns = [f"{name} {KEY_TYPES[name]}" for name in KEY_COLUMNS]
+        columns += [f"{name} {kind}" for name, kind in RESULT_COLUMNS.items()]
+        columns += [f"{name} {'INTEGER' if name == 'run_seed' else 'TEXT'}" for name in PROVENANCE_COLUMNS]
+        columns += ["stored_at TEXT NOT NULL DEFAULT (strftime('%Y-%m-%dT%H:%M:%fZ', 'now'))"]
+        self._db.execute("BEGIN IMMEDIATE")
+        self._db.execute(
+            "CREATE TABLE IF NOT EXISTS trials (id INTEGER PRIMARY KEY, "
+            + ", ".join(columns)
+            + f", UNIQUE ({', '.join(KEY_COLUMNS)}))"
+        )
+        self._db.execute("CREATE TABLE IF NOT EXISTS meta (name TEXT PRIMARY KEY, value TEXT)")
+        self._db.execute(
+            "INSERT OR IGNORE INTO meta (name, value) VALUES ('schema_version', ?)", (str(SCHEMA_VERSION),)
+        )
+        self._db.execute("COMMIT")
+        version = self._db.execute("SELECT value FROM meta WHERE name = 'schema_version'").fetchone()[0]
+        if int(version) != SCHEMA_VERSION:
+            raise UserError(f"database {self.path} has schema {version}, this code writes {SCHEMA_VERSION}")
+
+    # -- writing ---------------------------------------------------------------------------------
+    def add(self, key: TrialKey, result: TrialResult, provenance: TrialProvenance) -> None:
+        """Store one finished trial in its own transaction; replaces a row with the same key."""
+        row = dict(zip(KEY_COLUMNS, astuple(key), strict=True))
+        row.update(result_row(result))
+        row.update(zip(PROVENANCE_COLUMNS, astuple(provenance), strict=True))
+        names = ", ".join(row)
+        marks = ", ".join("?" for _ in row)
+        self._db.execute("BEGIN IMMEDIATE")
+        try:
+            self._db.execute(f"INSERT OR REPLACE INTO trials ({names}) VALUES ({marks})", tuple(row.values()))
+            self._db.execute("COMMIT")
+        except BaseException:
+            self._db.execute("ROLLBACK")
+            raise
+
+    # -- reading ---------------------------------------------------------------------------------
+    def stored_keys(self, keys: Iterable[TrialKey]) -> set[TrialKey]:
+        """Those of `keys` that already have a row."""
+        wanted = set(keys)
+        if not wanted:
+            return set()
+        worlds = sorted({k.world for k in wanted})
+        marks = ", ".join("?" for _ in worlds)
+        rows = self._db.execute(
+            f"SELECT {', '.join(KEY_COLUMNS)} FROM trials WHERE world IN ({marks})", worlds
+        ).fetchall()
+        return wanted & {TrialKey(*row) for row in rows}
+
+    def count(self) -> int:
+        return int(self._db.execute("SELECT COUNT(*) FROM trials").fetchone()[0])
+
+    def trials(
+        self,
+        world: str | None = None,
+        section: str | None = None,
+        planners: Iterable[str] | None = None,
+    ) -> pd.DataFrame:
+        """One row per stored trial (columns: ALL_COLUMNS), ordered by world, planner, trial index."""
+        where, params = [], []
+        if world is not None:
+            where.append("world = ?")
+            params.append(world)
+        if section is not None:
+            where.append("section = ?")
+            params.append(section)
+        if planners is not None:
+            names = list(planners)
+            where.append(f"planner IN ({', '.join('?' for _ in names)})")
+            params.extend(names)
+        sql = f"SELECT {', '.join(ALL_COLUMNS)} FROM trials"
+        if where:
+            sql += " WHERE " + " AND ".join(where)
+        sql += " ORDER BY world, section, planner, obs_hz, control_hz, trial_index, id"
+        rows = self._db.execute(sql, params).fetchall()
+        frame = pd.DataFrame(rows, columns=list(ALL_COLUMNS))
+        for name in ("distance", "time", "achieved_control_hz", "act_ms_frame_p50", "act_ms_none_p50",
+                     "act_ms_frame_p95", "act_ms_none_p95", "act_ms_max", "wall_time", "final_goal_distance",
+                     "obs_hz", "control_hz", "route_length"):
+            frame[name] = pd.to_numeric(frame[name], errors="coerce").astype(float)
+        return frame
+
+    def integrity_check(self) -> str:
+        return str(self._db.execute("PRAGMA integrity_check").fetchone()[0])
+
+    def close(self) -> None:
+        self._db.close()
+
+    def __enter__(self) -> Store:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()

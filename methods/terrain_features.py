@@ -81,6 +81,7 @@ _SPEC: tuple[tuple[str, str], ...] = (
     ("slip_v_1s", "history"),
     ("slip_omega_1s", "history"),
     ("slip_ratio_v_1s", "history"),
+    ("slip_ratio_omega_1s", "history"),
     ("last_command_v", "history"),
     ("last_command_omega", "history"),
 )
@@ -231,9 +232,11 @@ class FeatureExtractor:
         co = np.array([e.cmd_omega for e in h])
         moving = cv > 0.2
         slip_ratio = float(np.mean(1.0 - v[moving] / cv[moving])) if moving.any() else 0.0
+        turning = np.abs(co) > 0.2
+        slip_ratio_om = float(np.mean(1.0 - om[turning] / co[turning])) if turning.any() else 0.0
         return [float(v.mean()), float(v.std()), float(v[-1] - v[0]), float(om.mean()), float(acc.std()),
                 float(np.mean(cv - v)), float(np.mean(co - om)), float(np.clip(slip_ratio, -1.0, 1.0)),
-                float(cmd.v), float(cmd.omega)]
+                float(np.clip(slip_ratio_om, -1.0, 1.0)), float(cmd.v), float(cmd.omega)]
 
 
 def modality_slices() -> dict[str, np.ndarray]:

@@ -1,0 +1,184 @@
+"""PNG figures from stored trials and training logs: trajectories on the world map, the paper's
+Fig. 3 training panels, and the observation-rate study.
+
+Every figure is drawn on a bare matplotlib ``Figure`` with the Agg canvas (no pyplot state,
+no display needed) at a fixed size, so the pixel size of each PNG is known in advance.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+
+from rider_bench.errors import UserError
+from rider_bench.metrics import is_failure
+from rider_bench.paper_values import display_name, planner_sort_key
+from rider_bench.worlds.world import World
+
+TRAJECTORY_SIZE = (12.0, 9.0)  # inches
+TRAINING_SIZE = (20.0, 4.0)
+OBS_RATE_SIZE = (15.0, 4.5)
+DPI = 100
+
+# (column, panel title) of the paper's Fig. 3 (a)-(e).
+TRAINING_PANELS = (
+    ("episode_reward", "(a) episode reward"),
+    ("critic_value", "(b) critic's predicted reward"),
+    ("critic_loss", "(c) critic loss"),
+    ("kl_loss", "(d) KL loss"),
+    ("actor_loss", "(e) actor loss"),
+)
+STAGE_COLUMNS = ("curriculum_stage", "stage")  # optional: dashed lines where the curriculum moves on
+
+
+def _figure(size: tuple[float, float]) -> Figure:
+    fig = Figure(figsize=size, dpi=DPI)
+    FigureCanvasAgg(fig)
+    return fig
+
+
+def _save(fig: Figure, out: Path) -> Path:
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out, dpi=DPI, format="png")  # no bbox_inches="tight": keep the pixel size fixed
+    return out
+
+
+def _parse_path(cell: object) -> np.ndarray:
+    from rider_bench.store import parse_path
+
+    if isinstance(cell, np.ndarray):
+        return cell.reshape(-1, 2)
+    return parse_path(cell if isinstance(cell, str) else None)
+
+
+def planner_colors(planners: list[str]) -> dict[str, tuple[float, float, float, float]]:
+    """A fixed colour per planner (paper order first), the same in every figure."""
+    from matplotlib import colormaps
+
+    palette = colormaps["tab10"]
+    ordered = sorted(set(planners), key=planner_sort_key)
+    return {p: palette(i % 10) for i, p in enumerate(ordered)}
+
+
+def plot_trajectories(world: World, trials: pd.DataFrame, out: Path, title: str | None = None) -> Path:
+    """Every stored path over the world map; an x and the reason where a trial failed.
+
+    ``trials`` has the ``Store.trials()`` columns (``planner``, ``reason``, ``outcome``,
+    ``path``); pass only the trials of this world and setting.
+    """
+    from rider_bench.worlds.maps import draw_world_map
+
+    fig = _figure(TRAJECTORY_SIZE)
+    ax = fig.add_subplot(1, 1, 1)
+    draw_world_map(world, ax)
+    colors = planner_colors(list(trials["planner"].astype(str))) if not trials.empty else {}
+    failed = is_failure(trials) if not trials.empty else pd.Series(dtype=bool)
+    for planner in sorted(colors, key=planner_sort_key):
+        mine = trials[trials["planner"] == planner]
+        n_fail = int(failed[mine.index].sum())
+        label = f"{display_name(planner)} (FR {n_fail}/{len(mine)})"
+        for i, (idx, row) in enumerate(mine.iterrows()):
+            path = _parse_path(row["path"])
+            if len(path) == 0:
+                continue
+            ax.plot(path[:, 0], path[:, 1], color=colors[planner], lw=1.3, alpha=0.85,
+                    label=label if i == 0 else None, zorder=5)
+            if failed[idx]:
+                end = path[-1]
+                ax.plot(end[0], end[1], marker="x", color=colors[planner], ms=10, mew=2.5, zorder=6)
+                ax.annotate(str(row["reason"]), (end[0], end[1]), xytext=(4, 4), textcoords="offset points",
+                            fontsize=7, color=colors[planner], zorder=7)
+    if colors:
+        ax.legend(loc="upper right", fontsize=8, framealpha=0.85)
+    ax.set_title(title or f"{world.name} ({world.section}): {len(trials)} trials; x marks a failure")
+    fig.tight_layout()
+    return _save(fig, out)
+
+
+def smooth(values: pd.Series, window: int | None = None) -> pd.Series:
+    """Centred rolling mean (about 1/50 of the series) that keeps the ends."""
+    window = window or max(1, len(values) // 50)
+    return values.rolling(window, center=True, min_periods=1).mean()
+
+
+def read_training_log(log_csv: Path) -> pd.DataFrame:
+    log_csv = Path(log_csv)
+    if not log_csv.is_file():
+        raise UserError(f"training log {log_csv} not found (train first: rider-bench train rider)")
+    try:
+        log = pd.read_csv(log_csv)
+    except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError) as exc:
+        raise UserError(f"cannot read training log {log_csv}: {exc}") from None
+    wanted = [col for col, _ in TRAINING_PANELS]
+    if "episode" not in log.columns or not any(c in log.columns for c in wanted):
+        raise UserError(
+            f"training log {log_csv} needs columns episode and {', '.join(wanted)}; "
+            f"it has {', '.join(map(str, log.columns)) or 'none'}"
+        )
+    return log
+
+
+def plot_training(log_csv: Path, out: Path) -> Path:
+    """The paper's Fig. 3: five panels against episode, raw values faint, smoothed line on top."""
+    log = read_training_log(log_csv)
+    fig = _figure(TRAINING_SIZE)
+    stage_col = next((c for c in STAGE_COLUMNS if c in log.columns), None)
+    shifts = []
+    if stage_col is not None:
+        stages = log[stage_col].to_numpy()
+        shifts = [log["episode"].iloc[i] for i in range(1, len(stages)) if stages[i] != stages[i - 1]]
+    for k, (column, title) in enumerate(TRAINING_PANELS):
+        ax = fig.add_subplot(1, len(TRAINING_PANELS), k + 1)
+        ax.set_title(title, fontsize=10)
+        ax.set_xlabel("episode")
+        series = log[["episode", column]].dropna() if column in log.columns else pd.DataFrame()
+        if series.empty:
+            ax.text(0.5, 0.5, f"{column}: not in log", ha="center", va="center", transform=ax.transAxes)
+            continue
+        ax.plot(series["episode"], series[column], color="tab:blue", alpha=0.25, lw=0.8)
+        ax.plot(series["episode"], smooth(series[column].astype(float)), color="tab:blue", lw=1.8)
+        for x in shifts:
+            ax.axvline(x, color="grey", ls="--", lw=0.8)
+        ax.grid(alpha=0.3)
+    fig.tight_layout()
+    return _save(fig, out)
+
+
+def plot_obs_rate(summary: pd.DataFrame, out: Path, title: str = "") -> Path:
+    """The observation-rate study: FR, TT and the real-time-capable rate per planner and setting.
+
+    ``summary`` is ``metrics.summarize(..., by=("planner", "obs_hz", "control_hz"))``.
+    """
+    fig = _figure(OBS_RATE_SIZE)
+    planners = sorted(summary["planner"].astype(str).unique(), key=planner_sort_key)
+    settings = sorted({(float(o), float(c)) for o, c in zip(summary["obs_hz"], summary["control_hz"],
+                                                              strict=True)}, key=lambda s: s[1])
+    x = np.arange(len(planners))
+    width = 0.8 / max(1, len(settings))
+    panels = (("fr", "failure rate", None), ("tt_mean", "TT (s), successful runs", "tt_std"),
+              ("realtime_hz", "control rate this CPU sustains (Hz)", None))
+    for k, (column, label, err) in enumerate(panels):
+        ax = fig.add_subplot(1, len(panels), k + 1)
+        for j, (obs_hz, control_hz) in enumerate(settings):
+            rows = summary[np.isclose(summary["obs_hz"], obs_hz) & np.isclose(summary["control_hz"], control_hz)]
+            rows = rows.set_index("planner").reindex(planners)
+            yerr = rows[err].to_numpy(float) if err else None
+            ax.bar(x + (j - (len(settings) - 1) / 2) * width, rows[column].to_numpy(float), width,
+                   yerr=yerr, capsize=3, label=f"obs {obs_hz:g} / control {control_hz:g} Hz")
+        if column == "realtime_hz":
+            ax.set_yscale("log")
+            for _, control_hz in settings:
+                ax.axhline(control_hz, color="grey", ls="--", lw=0.8)
+        ax.set_xticks(x, [display_name(p) for p in planners], fontsize=8)
+        ax.set_title(label, fontsize=10)
+        ax.grid(axis="y", alpha=0.3)
+    fig.axes[0].legend(fontsize=8)
+    if title:
+        fig.suptitle(title)
+    fig.tight_layout()
+    return _save(fig, out)

@@ -53,10 +53,13 @@ class Table:
     breakdown_rows: list[list[str]]
     notes: list[str] = field(default_factory=list)
     numbers: pd.DataFrame = field(default_factory=pd.DataFrame)  # what the CSV holds
+    stem: str | None = None  # file name without suffix; default from the world
 
     @property
     def file_stem(self) -> str:
-        safe = re.sub(r"[^A-Za-z0-9_-]+", "_", Path(self.world).stem)
+        if self.stem:
+            return self.stem
+        safe = safe_stem(self.world)
         number = TABLE_NUMBERS.get(self.world)
         return f"table_{number}_{safe}" if number else f"table_{safe}"
 
@@ -362,11 +365,20 @@ def render(table: Table, fmt: str) -> str:
     raise ValueError(f"unknown table format {fmt!r} (known: {', '.join(FORMATS)})")
 
 
-def write_table_files(table: Table, out_dir: Path) -> list[Path]:
-    """Writes ``<stem>.md``, ``<stem>.tex`` and ``<stem>.csv`` into ``out_dir``; returns the paths."""
+def safe_stem(world: str) -> str:
+    """A file-name-safe form of a world name or spec path."""
+    return re.sub(r"[^A-Za-z0-9_-]+", "_", Path(world).stem)
+
+
+def write_table_files(
+    table: Table, out_dir: Path, suffixes: tuple[str, ...] = ("md", "tex", "csv")
+) -> list[Path]:
+    """Writes ``<stem>.<suffix>`` (md, tex, csv) into ``out_dir``; returns the paths."""
+    out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     written = []
-    for suffix, fmt in (("md", "md"), ("tex", "latex"), ("csv", "csv")):
+    formats = {"md": "md", "tex": "latex", "csv": "csv"}
+    for suffix, fmt in ((s, formats[s]) for s in suffixes):
         path = out_dir / f"{table.file_stem}.{suffix}"
         path.write_text(render(table, fmt), encoding="utf-8")
         written.append(path)

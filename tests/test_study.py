@@ -1,0 +1,48 @@
+"""The observation-rate study's table from hand-built trials (the runner is not involved)."""
+
+import pytest
+from trial_rows import trial_row, trials_frame
+
+from rider_bench.study import build_obs_rate_table
+
+
+def _study_trials():
+    rows = []
+    for planner, frame_ms in (("rider", 10.0), ("mppi-s", 80.0)):
+        for obs, ctrl in ((15, 15), (8, 45)):
+            none_ms = 0.5 if ctrl == 45 else float("nan")
+            rows += [trial_row(planner, "goal" if i else "stuck", 100 + i, 50 + i, obs_hz=obs,
+                               control_hz=ctrl, act_ms_frame_p50=frame_ms, act_ms_none_p50=none_ms,
+                               trial_index=i)
+                     for i in range(3)]
+    rows.append(trial_row("rider", obs_hz=10, control_hz=30))  # neither setting: left out
+    return trials_frame(rows)
+
+
+def test_one_row_per_planner_and_setting_in_paper_order():
+    table, summary = build_obs_rate_table(_study_trials(), "urban")
+    assert [(r[0], r[1]) for r in table.rows] == [("MPPI-S", "15 / 15"), ("MPPI-S", "8 / 45"),
+                                                  ("RIDER", "15 / 15"), ("RIDER", "8 / 45")]
+    assert table.file_stem == "obs_rate_urban"
+    assert list(summary["n"]) == [3, 3, 3, 3]
+
+
+def test_real_time_rate_decides_whether_a_planner_keeps_up():
+    table, _ = build_obs_rate_table(_study_trials(), "urban")
+    rows = {(r[0], r[1]): dict(zip(table.columns, r, strict=True)) for r in table.rows}
+    # MPPI-S at 8/45: 8/45 * 80 ms + 37/45 * 0.5 ms = 14.63 ms -> 68 Hz >= 45: keeps up.
+    assert rows[("MPPI-S", "8 / 45")]["real-time Hz"] == f"{1000 / (8 / 45 * 80 + 37 / 45 * 0.5):.0f}"
+    assert rows[("MPPI-S", "8 / 45")]["keeps up"] == "yes"
+    # MPPI-S at 15/15: every act has a frame, 80 ms -> 12.5 Hz < 15: does not.
+    assert rows[("MPPI-S", "15 / 15")]["real-time Hz"] == "12"
+    assert rows[("MPPI-S", "15 / 15")]["keeps up"] == "no"
+    assert rows[("RIDER", "8 / 45")]["control Hz (sim)"] == "45.0"
+    assert rows[("RIDER", "15 / 15")]["FR (/3)"] == "1"
+    assert rows[("RIDER", "15 / 15")]["DT (m)"] == "101.50 (±0.71)"
+
+
+def test_csv_numbers(tmp_path):
+    table, _ = build_obs_rate_table(_study_trials(), "urban")
+    numbers = table.numbers.set_index(["planner", "control_hz"])
+    assert numbers.loc[("rider", 45.0), "fr"] == pytest.approx(1 / 3)
+    assert numbers.loc[("mppi-s", 15.0), "realtime_hz"] == pytest.approx(12.5)

@@ -26,8 +26,8 @@ TERRAIN_SPEED = {
 @dataclass(frozen=True)
 class ExpertPathConfig:
     resolution: float = 0.25  # metres per planning cell (the world grid is resampled onto it)
-    half_width: float = 0.45  # robot half-width, metres (footprint radius the obstacles are inflated by)
-    margin: float = 0.25  # extra clearance kept from every obstacle, metres
+    half_width: float = 0.7  # robot half-width (the Warthog-like base is 1.38 m wide), metres
+    margin: float = 0.3  # extra clearance kept from every obstacle, metres
     comfort: float = 1.5  # clearance under which the proximity penalty starts, metres
     proximity_cost: float = 3.0  # extra cost per metre at zero clearance (linear to 0 at `comfort`)
     max_slope: float = 0.45  # rise over run the robot may drive up (about 24 degrees)

@@ -1,0 +1,202 @@
+"""ECGM-style baseline (after Siva et al., CoRL 2021): consistent behaviour by compensating the
+difference between the expected behaviour and what the robot actually executes on this terrain.
+
+* Expected-behaviour model: TRAL's sparse regression from terrain features to the demonstrated
+  (v, omega) (fitted on the same demonstrations).
+* Offset model: the same solver, from the features plus the expected command and slip features of
+  the proprioceptive history, to the offset the command needs so that the executed (odometry)
+  velocity meets the expected one. It is learned self-supervised from the planner's own rollouts.
+  Each round drives the current planner (command = expected + offset), measures the executed
+  v and omega at the next frame, and refits the offset to `command - executed`, i.e. the previous
+  offset plus the remaining `expected - executed` error: a fixed-point iteration whose fixed point
+  is the command that is executed as expected. Two or three rounds of rollout and refit.
+* Execution: command = expected + offset, clipped to the limits.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import ClassVar
+
+import numpy as np
+from rider_bench.methods.lfd_model import CHECKPOINT_DIR, LinearBehaviour, load_checkpoint, save_checkpoint
+from rider_bench.methods.terrain_features import FEATURE_MODALITY, FEATURE_NAMES, MODALITIES, FeatureExtractor
+from rider_bench.methods.tral import budget_plan, clip_command, fit_expected_behaviour, print_modality_weights
+
+from rider_bench.planner import Action, Observation, Task
+
+DEFAULT_CHECKPOINT = CHECKPOINT_DIR / "ecgm.npz"
+
+OFFSET_EXTRA = ("expected_v", "expected_omega", "expected_v_x_slip", "expected_omega_x_slip")
+OFFSET_NAMES: tuple[str, ...] = FEATURE_NAMES + OFFSET_EXTRA
+OFFSET_MODALITIES: tuple[str, ...] = MODALITIES + ("expected",)
+OFFSET_GROUPS = np.r_[FEATURE_MODALITY, np.full(len(OFFSET_EXTRA), len(MODALITIES))].astype(np.int64)
+_SLIP_V = FEATURE_NAMES.index("slip_ratio_v_1s")
+_SLIP_OMEGA = FEATURE_NAMES.index("slip_ratio_omega_1s")
+
+
+@dataclass(frozen=True)
+class ECGMConfig:
+    lam_group: float = 0.02
+    lam_row: float = 0.005
+    max_offset_v: float = 1.5  # m/s; the offset never more than this (a bad fit cannot run away)
+    max_offset_omega: float = 1.0  # rad/s
+
+
+# Rounds of rollout and refit, and rollout episodes per round, for each budget.
+ROUNDS: dict[str, tuple[int, int]] = {"quick": (1, 1), "full": (3, 2)}
+
+
+def offset_features(x: np.ndarray, expected: np.ndarray) -> np.ndarray:
+    """Offset-model input: the frame features plus the expected command and its products with slip."""
+    x = np.atleast_2d(x)
+    e = np.atleast_2d(expected)
+    extra = np.c_[e[:, 0], e[:, 1], e[:, 0] * x[:, _SLIP_V], e[:, 1] * x[:, _SLIP_OMEGA]]
+    return np.c_[x, extra]
+
+
+@dataclass
+class OffsetSamples:
+    """One rollout round: per frame the offset features, expected, commanded and executed (v, omega)."""
+
+    features: list[np.ndarray] = field(default_factory=list)
+    expected: list[np.ndarray] = field(default_factory=list)
+    command: list[np.ndarray] = field(default_factory=list)
+    executed: list[np.ndarray] = field(default_factory=list)
+
+    def __len__(self) -> int:
+        return len(self.executed)
+
+    def arrays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        return (np.asarray(self.features), np.asarray(self.expected), np.asarray(self.command),
+                np.asarray(self.executed))
+
+    def tracking_error(self) -> np.ndarray:
+        """Mean |expected - executed| for v and omega: what the offset model is there to shrink."""
+        _, e, _, a = self.arrays()
+        return np.mean(np.abs(e - a), axis=0)
+
+
+def fit_offset_model(samples: OffsetSamples, cfg: ECGMConfig = ECGMConfig()) -> LinearBehaviour:
+    """Refit the offset to command - executed (previous offset plus the remaining error)."""
+    xo, _, c, a = samples.arrays()
+    model, _ = LinearBehaviour.fit(xo, c - a, OFFSET_NAMES, OFFSET_GROUPS, OFFSET_MODALITIES,
+                                   lam_group=cfg.lam_group, lam_row=cfg.lam_row)
+    return model
+
+
+class ECGMPlanner:
+    """Command = expected behaviour (TRAL-style model) + learned offset; holds it between frames."""
+
+    name = "ecgm"
+    default_checkpoint: ClassVar[Path | None] = DEFAULT_CHECKPOINT
+
+    def __init__(self, checkpoint: str | Path | None = None, expected: LinearBehaviour | None = None,
+                 offset: LinearBehaviour | None = None, config: ECGMConfig | None = None) -> None:
+        self.cfg = config or ECGMConfig()
+        self._checkpoint: Path | None = Path(checkpoint) if checkpoint is not None else DEFAULT_CHECKPOINT
+        if expected is None:
+            models, self.meta = load_checkpoint(self._checkpoint, "ecgm", ("expected", "offset"),
+                                                {"expected": FEATURE_NAMES, "offset": OFFSET_NAMES})
+            expected, offset = models["expected"], models["offset"]
+        else:
+            self._checkpoint = None
+            self.meta = {}
+        self.expected = expected
+        self.offset = offset  # None: no compensation yet (the first rollout round)
+        self.extractor = FeatureExtractor()
+        self.recording: OffsetSamples | None = None  # set to collect self-supervised samples
+        self._pending: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
+        self._task: Task | None = None
+        self._last = Action(0.0, 0.0)
+
+    def config(self) -> dict:
+        return {"model": "ecgm-linear", **asdict(self.cfg)}
+
+    def checkpoint_path(self) -> Path | None:
+        return self._checkpoint
+
+    def reset(self, task: Task, seed: int) -> None:
+        self._task = task
+        self.extractor.reset(task.obs_hz)
+        self._last = Action(0.0, 0.0)
+        self._pending = None
+
+    def act(self, obs: Observation | None) -> Action:
+        if obs is None or self._task is None:
+            return self._last
+        if self.recording is not None and self._pending is not None:
+            # What the last command actually did, from wheel odometry / IMU.
+            executed = np.array([obs.state.linear_velocity[0], obs.state.angular_velocity[2]], dtype=float)
+            xo, e, c = self._pending
+            self.recording.features.append(xo)
+            self.recording.expected.append(e)
+            self.recording.command.append(c)
+            self.recording.executed.append(executed)
+        x = self.extractor.features(obs, self._last)
+        e = self.expected.predict(x[None])[0]
+        xo = offset_features(x, e)[0]
+        o = self.offset.predict(xo[None])[0] if self.offset is not None else np.zeros(2)
+        o = np.clip(o, [-self.cfg.max_offset_v, -self.cfg.max_offset_omega],
+                    [self.cfg.max_offset_v, self.cfg.max_offset_omega])
+        cmd = clip_command(e[0] + o[0], e[1] + o[1], self._task)
+        self._pending = (xo, e, np.array([cmd.v, cmd.omega]))
+        self._last = cmd
+        return cmd
+
+
+def train(world: str = "urban", section: str = "train", budget: str = "full", out: Path | None = None,
+          seed: int = 0, progress: bool = True) -> Path:
+    """Fit the expected model on expert demos, then alternate rollouts and offset refits."""
+    from rich.console import Console
+    from rich.table import Table
+    from rider_bench.methods.expert import record_demos
+    from rider_bench.methods.lfd_rollout import drive_episodes
+
+    episodes, route_length = budget_plan(budget)
+    rounds, rollouts = ROUNDS[budget]
+    out = Path(out) if out is not None else DEFAULT_CHECKPOINT
+    demos_path = out.with_name(out.stem + "_demos.npz") if budget == "quick" else None
+    demos = record_demos(world=world, episodes=episodes, out=demos_path, seed=seed, section=section,
+                         progress=progress, route_length=route_length)
+    with np.load(demos, allow_pickle=False) as d:
+        x, y = d["features"], d["actions"]
+    cfg = ECGMConfig()
+    expected = fit_expected_behaviour(x, y)
+    planner = ECGMPlanner(expected=expected, offset=None, config=cfg)
+
+    history: list[tuple[int, float, float, int, int]] = []
+    for r in range(rounds):
+        samples = OffsetSamples()
+        planner.recording = samples
+        logs = drive_episodes(world, section, planner, rollouts, seed + 1000 * (r + 1), None,
+                              route_length=route_length, progress=progress, label=f"ECGM round {r + 1}")
+        planner.recording = None
+        if len(samples) < 10:
+            raise RuntimeError(f"ECGM round {r + 1} collected only {len(samples)} frames")
+        err = samples.tracking_error()
+        wins = sum(log.result.success for log in logs)
+        history.append((r + 1, float(err[0]), float(err[1]), len(samples), wins))
+        planner.offset = fit_offset_model(samples, cfg)
+
+    meta: dict[str, float | int | str] = {
+        "world": world, "section": section, "budget": budget, "seed": seed, "n_demo_frames": len(x),
+        "rounds": rounds, "lam_group": cfg.lam_group, "lam_row": cfg.lam_row, "demos": str(demos)}
+    for r, ev, eo, n, wins in history:
+        meta[f"round{r}_tracking_error_v"] = ev
+        meta[f"round{r}_tracking_error_omega"] = eo
+        meta[f"round{r}_frames"] = n
+        meta[f"round{r}_successes"] = wins
+    assert planner.offset is not None
+    save_checkpoint(out, "ecgm", {"expected": expected, "offset": planner.offset}, meta)
+
+    table = Table(title="ECGM rounds: tracking error |expected - executed| of each rollout round")
+    for col in ("round", "v (m/s)", "omega (rad/s)", "frames", "goals"):
+        table.add_column(col, justify="right")
+    for r, ev, eo, n, wins in history:
+        table.add_row(str(r), f"{ev:.3f}", f"{eo:.3f}", str(n), f"{wins}/{rollouts}")
+    Console().print(table)
+    print_modality_weights(expected, "ECGM expected-behaviour modality weights")
+    print_modality_weights(planner.offset, "ECGM offset-model modality weights")
+    return out

@@ -1,0 +1,91 @@
+"""Driving episodes for the learning-from-demonstration methods: demos and self-supervised rollouts.
+
+Episodes run through the simulator's own `run_trial` loop (the one the benchmark uses), with the
+planner wrapped in a :class:`FrameTap` that computes features on every frame and hands them,
+with the command the planner returned, to a callback. A rich progress bar counts frames.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+from rider_bench.methods.terrain_features import FeatureExtractor
+
+from rider_bench.planner import Action, Observation, Task
+from rider_bench.trial import EpisodeConfig, TrialResult
+
+FrameCallback = Callable[[Observation, np.ndarray, Action], None]
+
+
+class FrameTap:
+    """Wraps a planner: features of each frame (with the command in force) go to `on_frame`.
+
+    The callback sees the features computed with the command in force before the frame and the
+    command the planner returned for it, exactly what TRAL computes at run time."""
+
+    def __init__(self, planner, on_frame: FrameCallback | None,
+                 tick: Callable[[], None] | None = None) -> None:
+        self.planner = planner
+        self.name = getattr(planner, "name", "tapped")
+        self.on_frame = on_frame
+        self.tick = tick
+        self.extractor = FeatureExtractor()
+        self._last = Action(0.0, 0.0)
+
+    def reset(self, task: Task, seed: int) -> None:
+        self.extractor.reset(task.obs_hz)
+        self._last = Action(0.0, 0.0)
+        self.planner.reset(task, seed)
+
+    def act(self, obs: Observation | None) -> Action:
+        action = self.planner.act(obs)
+        if obs is not None:
+            if self.on_frame is not None:
+                self.on_frame(obs, self.extractor.features(obs, self._last), action)
+            if self.tick is not None:
+                self.tick()
+        self._last = action
+        return action
+
+
+@dataclass
+class EpisodeLog:
+    seed: int
+    result: TrialResult
+
+
+def drive_episodes(world: str, section: str, planner, episodes: int, seed: int,
+                   on_frame: FrameCallback | None, route_length: float | None = None,
+                   config: EpisodeConfig | None = None, progress: bool = True,
+                   label: str = "episodes",
+                   on_episode: Callable[[int], None] | None = None) -> list[EpisodeLog]:
+    """Run `episodes` trials of `planner` (seeds seed, seed+1, ...), tapping every frame."""
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+    from rider_bench.worlds.generate import load_world
+
+    from rider_bench.sim.episode import run_trial
+
+    w = load_world(world, section, route_length=route_length)
+    cfg = config or EpisodeConfig()
+    logs: list[EpisodeLog] = []
+    columns = (TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
+               TextColumn("{task.fields[frames]} frames"), TimeElapsedColumn())
+    with Progress(*columns, disable=not progress, transient=False) as bar:
+        job = bar.add_task(f"{label} ({world}/{section}, {w.route_length:.0f} m)", total=episodes, frames=0)
+        frames = [0]
+
+        def tick() -> None:
+            frames[0] += 1
+            if frames[0] % 50 == 0:
+                bar.update(job, frames=frames[0])
+
+        for i in range(episodes):
+            if on_episode is not None:
+                on_episode(i)
+            tap = FrameTap(planner, on_frame, tick)
+            result = run_trial(w, tap, cfg, seed + i)
+            logs.append(EpisodeLog(seed=seed + i, result=result))
+            bar.update(job, advance=1, frames=frames[0])
+    return logs

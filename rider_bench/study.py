@@ -131,42 +131,27 @@ def run_obs_rate_study(
 
     from rider_bench.registry import DEFAULT_PLANNERS
     from rider_bench.runner import run_trials
-    from rider_bench.store import DEFAULT_DB, Store
+    from rider_bench.store import DEFAULT_DB
 
-    db = Path(db) if db is not None else DEFAULT_DB
     chosen = list(planners) if planners else list(DEFAULT_PLANNERS)
+    parts, world_name = [], world
     for setting in OBS_RATE_SETTINGS:
         config = replace(base_config, obs_hz=setting.obs_hz, control_hz=setting.control_hz)
-        run_trials(world, chosen, trials=trials, seed=seed, section=section, config=config, workers=workers,
-                   db=db, route_length=route_length, force=force, executor=executor,
-                   ray_address=ray_address, progress=progress)
-    with Store(db) as store:
-        stored = store.trials(section=section, planners=chosen)
-    stored = stored[stored["trial_index"] < trials]  # this study's trials, not longer earlier runs
-    world_key = _stored_world_name(stored, world)
-    table, summary = build_obs_rate_table(stored, world_key, section, _stored_route_length(stored, world_key,
-                                                                                          route_length))
+        run = run_trials(world, chosen, trials=trials, seed=seed, section=section, config=config,
+                         workers=workers, db=Path(db) if db is not None else DEFAULT_DB,
+                         route_length=route_length, force=force, executor=executor,
+                         ray_address=ray_address, progress=progress)
+        world_name = run.world  # the store's name for the world (a spec path's World.name)
+        if run.rows is not None:
+            parts.append(run.rows)  # exactly this study's keys, run now or stored before
+    stored = pd.concat(parts, ignore_index=True) if parts else pd.DataFrame()
+    if stored.empty:
+        table, summary = build_obs_rate_table(pd.DataFrame(columns=["world", "section"]), world_name, section)
+    else:
+        table, summary = build_obs_rate_table(stored, world_name, section)
     files = write_table_files(table, out, suffixes=("md", "csv"))
     if figures is not None and not summary.empty:
         from rider_bench.plots import plot_obs_rate
 
         files.append(plot_obs_rate(summary, Path(figures) / f"{table.file_stem}.png", title=table.title))
     return ObsRateStudy(table, summary, files)
-
-
-def _stored_world_name(stored: pd.DataFrame, world: str) -> str:
-    """The store's spelling of ``world``: the name as given, or a spec path's file stem."""
-    names = set(stored["world"].astype(str))
-    if world in names or Path(world).stem not in names:
-        return world
-    return Path(world).stem
-
-
-def _stored_route_length(stored: pd.DataFrame, world: str, wanted: float | None) -> float | None:
-    """The stored route length that a ``--route-length`` run produced (capped by the full route)."""
-    if wanted is None:
-        return None
-    lengths = stored.loc[stored["world"].astype(str) == world, "route_length"].astype(float).dropna()
-    if lengths.empty:
-        return wanted
-    return float(lengths.iloc[(lengths - min(wanted, lengths.max())).abs().argmin()])

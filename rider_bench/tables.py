@@ -270,7 +270,22 @@ def tables_for(
         if paper:
             stored |= set(PAPER_TABLES)
         worlds = sorted(stored, key=lambda w: (TABLE_NUMBERS.get(w, "~"), w))
-    return [build_table(trials, w, section=section, paper=paper, **options) for w in worlds]  # type: ignore[arg-type]
+    compare = options.pop("compare", None)
+    if compare is None:
+        return [build_table(trials, w, section=section, paper=paper, **options) for w in worlds]  # type: ignore[arg-type]
+    # --compare applies to every table that has trials of the named planner, and must apply to one.
+    tables = []
+    for w in worlds:
+        try:
+            tables.append(build_table(trials, w, section=section, paper=paper, compare=compare,  # type: ignore[arg-type]
+                                      **options))
+        except ValueError:
+            table = build_table(trials, w, section=section, paper=paper, **options)  # type: ignore[arg-type]
+            table.notes.append(f"no Fisher column: no trials of {compare} in this table.")
+            tables.append(table)
+    if not any(f"p vs {display_name(str(compare))}" in t.columns for t in tables):
+        raise ValueError(f"--compare {compare!r}: no stored trials of it in these tables")
+    return tables
 
 
 # ----- renderers -------------------------------------------------------------------------------

@@ -1,0 +1,295 @@
+"""The robot's sensors, built from analytic ray casts in numpy.
+
+* RGB-D camera (CAMERA_SHAPE): depth is z-depth along the optical axis; colour is the hit
+  obstacle's or terrain class's colour shaded by the surface normal under a fixed sun.
+* LiDAR (LIDAR_SHAPE): rings ascending in elevation, beam j at azimuth 2*pi*j/beams
+  counter-clockwise from forward.
+* Elevation grid (ELEVATION_SHAPE): LiDAR returns fused over recent frames into a
+  world-aligned scratch grid, then read out robot-centric and heading-aligned.
+* IMU / wheel odometry: pose, velocities and acceleration (from velocity differences).
+
+Every sensor adds seeded noise from the trial's numpy Generator.
+Terrain hits come from marching rays over the World's height grid (terrain.py); obstacle
+hits from exact ray/primitive intersection (obstacles.py).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from rider_bench.planner import (
+    CAMERA_SHAPE,
+    ELEVATION_RESOLUTION,
+    ELEVATION_SHAPE,
+    LIDAR_SHAPE,
+    RobotState,
+)
+from rider_bench.sim.obstacles import ObstacleSet
+from rider_bench.sim.terrain import TerrainGrid
+
+SUN = np.array([0.4, 0.3, 0.866], dtype=np.float32) / np.linalg.norm([0.4, 0.3, 0.866])
+SKY = np.array([0.62, 0.75, 0.92], dtype=np.float32)
+AMBIENT = 0.35
+
+
+@dataclass(frozen=True)
+class SensorConfig:
+    camera_offset: tuple[float, float, float] = (0.75, 0.0, 0.35)  # robot frame, from the base centre
+    camera_pitch_deg: float = 12.0  # downward tilt
+    camera_hfov_deg: float = 87.0  # RealSense D435 depth field of view
+    camera_vfov_deg: float = 58.0
+    camera_range: float = 10.0
+    lidar_offset: tuple[float, float, float] = (0.2, 0.0, 0.45)
+    lidar_vfov_deg: float = 33.2  # Ouster OS1: +-16.6 degrees
+    lidar_range: float = 20.0
+    depth_noise: float = 0.01  # sigma per metre of depth
+    rgb_noise: float = 4.0  # sigma in 0..255 units
+    lidar_noise: float = 0.02  # metres
+    position_noise: float = 0.02
+    orientation_noise: float = 0.005
+    velocity_noise: float = 0.02
+    angular_velocity_noise: float = 0.01
+    acceleration_noise: float = 0.05
+    elevation_memory_s: float = 2.0  # how long a fused LiDAR return stays in the elevation grid
+
+
+def _march_samples(start: float, stop: float, step: float, growth: float) -> np.ndarray:
+    """Sample distances: `step` apart near the sensor, growing by `growth` per metre of range."""
+    t, out = start, []
+    while t < stop:
+        out.append(t)
+        t += max(step, growth * t)
+    out.append(stop)
+    return np.array(out, dtype=np.float64)
+
+
+def rotation_matrix(roll: float, pitch: float, yaw: float) -> np.ndarray:
+    cr, sr = np.cos(roll), np.sin(roll)
+    cp, sp = np.cos(pitch), np.sin(pitch)
+    cy, sy = np.cos(yaw), np.sin(yaw)
+    return np.array([
+        [cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
+        [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
+        [-sp, cp * sr, cp * cr],
+    ])
+
+
+@dataclass
+class Scan:
+    """Ray hits of one sensor in world frame."""
+
+    distance: np.ndarray  # (N,) metres, inf where nothing was hit in range
+    points: np.ndarray  # (N, 3) world hit points (undefined where distance is inf)
+    color: np.ndarray | None  # (N, 3) float shaded colour (camera only)
+
+
+class RayCaster:
+    """Casts a fixed robot-frame ray bundle against the terrain grid and the obstacles."""
+
+    def __init__(self, terrain: TerrainGrid, obstacles: ObstacleSet, dirs_robot: np.ndarray,
+                 offset: tuple[float, float, float], max_range: float, samples: np.ndarray) -> None:
+        self.terrain = terrain
+        self.obstacles = obstacles
+        self.dirs_robot = dirs_robot
+        self.offset = np.array(offset, dtype=np.float64)
+        self.max_range = max_range
+        self.samples = samples
+
+    def cast(self, position: np.ndarray, rot: np.ndarray, shade: bool) -> Scan:
+        origin = position + rot @ self.offset
+        dirs = self.dirs_robot @ rot.T
+        n = dirs.shape[0]
+        t_ground = np.full(n, np.inf)
+        # Rays that climb from above the highest nearby ground can never meet it.
+        top = self.terrain.local_max_height(origin[0], origin[1], self.max_range)
+        may_hit = (dirs[:, 2] < 0.0) | (origin[2] <= top)
+        rows = np.nonzero(may_hit)[0]
+        t_ground[rows] = self.terrain.raymarch(origin, dirs[rows], self.samples)
+        hits = self.obstacles.cast(origin, dirs, self.max_range)
+        obstacle_first = hits.distance < t_ground
+        dist = np.minimum(hits.distance, t_ground)
+        dist[dist > self.max_range] = np.inf
+        points = origin[None, :] + dirs * np.where(np.isfinite(dist), dist, 0.0)[:, None]
+        color = None
+        if shade:
+            color = np.broadcast_to(SKY, (n, 3)).copy()
+            ground = np.isfinite(dist) & ~obstacle_first
+            if ground.any():
+                cell = self.terrain.flat_index(points[ground, 0], points[ground, 1])
+                base = self.terrain.class_colors[self.terrain.flat_terrain[cell]]
+                lit = AMBIENT + (1 - AMBIENT) * np.clip(self.terrain.flat_normals[cell] @ SUN, 0.0, 1.0)
+                color[ground] = base * lit[:, None]
+            obst = np.isfinite(dist) & obstacle_first
+            if obst.any():
+                base = self.obstacles.color[hits.obstacle[obst]]
+                lit = AMBIENT + (1 - AMBIENT) * np.clip(hits.normal[obst] @ SUN, 0.0, 1.0)
+                color[obst] = base * lit[:, None]
+        return Scan(dist, points, color)
+
+
+def camera_rays(cfg: SensorConfig) -> tuple[np.ndarray, np.ndarray]:
+    """Unit robot-frame ray directions (rows top to bottom, columns left to right) and their
+    cosine to the optical axis (to turn range into z-depth)."""
+    rows, cols = CAMERA_SHAPE
+    fx = (cols / 2) / np.tan(np.radians(cfg.camera_hfov_deg) / 2)
+    fy = (rows / 2) / np.tan(np.radians(cfg.camera_vfov_deg) / 2)
+    u = (np.arange(cols) + 0.5 - cols / 2) / fx
+    v = (np.arange(rows) + 0.5 - rows / 2) / fy
+    uu, vv = np.meshgrid(u, v)
+    d = np.stack([np.ones_like(uu), -uu, -vv], axis=-1).reshape(-1, 3)
+    norm = np.linalg.norm(d, axis=1)
+    d /= norm[:, None]
+    pitch = np.radians(cfg.camera_pitch_deg)  # positive tilts the optical axis down
+    tilt = np.array([[np.cos(pitch), 0, np.sin(pitch)], [0, 1, 0], [-np.sin(pitch), 0, np.cos(pitch)]])
+    return d @ tilt.T, 1.0 / norm
+
+
+def lidar_rays(cfg: SensorConfig) -> np.ndarray:
+    rings, beams = LIDAR_SHAPE
+    half = np.radians(cfg.lidar_vfov_deg) / 2
+    el = np.linspace(-half, half, rings)
+    az = 2 * np.pi * np.arange(beams) / beams
+    ee, aa = np.meshgrid(el, az, indexing="ij")
+    return np.stack([np.cos(ee) * np.cos(aa), np.cos(ee) * np.sin(aa), np.sin(ee)], axis=-1).reshape(-1, 3)
+
+
+class ElevationMapper:
+    """Fuses LiDAR returns into a world-aligned scratch grid and reads a robot-centric one out."""
+
+    SCRATCH = 96  # cells per side of the world-aligned fusion grid (48 m at 0.5 m)
+
+    def __init__(self, memory_s: float) -> None:
+        self.memory_s = memory_s
+        self.res = ELEVATION_RESOLUTION
+        self.height = np.zeros((self.SCRATCH, self.SCRATCH), dtype=np.float32)
+        self.stamp = np.full((self.SCRATCH, self.SCRATCH), -np.inf)
+        self.corner = np.zeros(2)
+        rows, cols = ELEVATION_SHAPE
+        i, j = np.meshgrid(np.arange(rows), np.arange(cols), indexing="ij")
+        centres = [(i - (rows - 1) / 2) * self.res, (j - (cols - 1) / 2) * self.res]
+        self.cell_xy = np.stack(centres, -1).reshape(-1, 2)
+        self.started = False
+
+    def _recentre(self, x: float, y: float) -> None:
+        """Shift the scratch grid (whole cells) so the robot stays near its middle."""
+        half = self.SCRATCH * self.res / 2
+        new_corner = np.floor((np.array([x, y]) - half) / self.res) * self.res
+        if not self.started:
+            self.corner = new_corner
+            self.started = True
+            return
+        shift = np.round((new_corner - self.corner) / self.res).astype(int)
+        if np.all(np.abs(shift) < self.SCRATCH // 6):
+            return
+        self.height = _shifted(self.height, shift, 0.0)
+        self.stamp = _shifted(self.stamp, shift, -np.inf)
+        self.corner = self.corner + shift * self.res
+
+    def update(self, points: np.ndarray, time: float, x: float, y: float) -> None:
+        self._recentre(x, y)
+        ij = np.floor((points[:, :2] - self.corner) / self.res).astype(int)
+        ok = np.all((ij >= 0) & (ij < self.SCRATCH), axis=1)
+        ij, z = ij[ok], points[ok, 2].astype(np.float32)
+        if z.size == 0:
+            return
+        flat = ij[:, 1] * self.SCRATCH + ij[:, 0]
+        frame = np.full(self.SCRATCH * self.SCRATCH, -np.inf, dtype=np.float32)
+        np.maximum.at(frame, flat, z)
+        seen = np.isfinite(frame)
+        self.height.ravel()[seen] = frame[seen]
+        self.stamp.ravel()[seen] = time
+
+    def read(self, x: float, y: float, yaw: float, ground_z: float,
+             time: float) -> tuple[np.ndarray, np.ndarray]:
+        c, s = np.cos(yaw), np.sin(yaw)
+        wx = x + c * self.cell_xy[:, 0] - s * self.cell_xy[:, 1]
+        wy = y + s * self.cell_xy[:, 0] + c * self.cell_xy[:, 1]
+        ix = np.floor((wx - self.corner[0]) / self.res).astype(int)
+        iy = np.floor((wy - self.corner[1]) / self.res).astype(int)
+        inside = (ix >= 0) & (ix < self.SCRATCH) & (iy >= 0) & (iy < self.SCRATCH)
+        ix, iy = np.clip(ix, 0, self.SCRATCH - 1), np.clip(iy, 0, self.SCRATCH - 1)
+        known = inside & (time - self.stamp[iy, ix] <= self.memory_s)
+        elev = np.where(known, self.height[iy, ix] - ground_z, 0.0).astype(np.float32)
+        return elev.reshape(ELEVATION_SHAPE), known.reshape(ELEVATION_SHAPE)
+
+
+def _shifted(a: np.ndarray, shift: np.ndarray, fill: float) -> np.ndarray:
+    """Grid content moved by -shift cells (the window moved by +shift), `fill` where new."""
+    out = np.full_like(a, fill)
+    n = a.shape[0]
+    sx, sy = int(shift[0]), int(shift[1])
+    if abs(sx) >= n or abs(sy) >= n:
+        return out
+    src_y = slice(max(sy, 0), n + min(sy, 0))
+    dst_y = slice(max(-sy, 0), n + min(-sy, 0))
+    src_x = slice(max(sx, 0), n + min(sx, 0))
+    dst_x = slice(max(-sx, 0), n + min(-sx, 0))
+    out[dst_y, dst_x] = a[src_y, src_x]
+    return out
+
+
+@dataclass
+class TrueState:
+    """Ground-truth base state at one instant (world frame unless said otherwise)."""
+
+    position: np.ndarray  # (3,)
+    rpy: np.ndarray  # (3,)
+    rot: np.ndarray  # (3, 3) body to world
+    linear_velocity: np.ndarray  # (3,) world
+    angular_velocity: np.ndarray  # (3,) world
+
+
+class SensorSuite:
+    """All sensors of the robot, one `frame()` per observation."""
+
+    def __init__(self, terrain: TerrainGrid, obstacles: ObstacleSet, rng: np.random.Generator,
+                 cfg: SensorConfig = SensorConfig()) -> None:
+        self.cfg = cfg
+        self.rng = rng
+        cam_dirs, self.cam_cos = camera_rays(cfg)
+        self.camera = RayCaster(terrain, obstacles, cam_dirs, cfg.camera_offset, cfg.camera_range,
+                                _march_samples(0.2, cfg.camera_range, 0.2, 0.04))
+        self.lidar = RayCaster(terrain, obstacles, lidar_rays(cfg), cfg.lidar_offset, cfg.lidar_range,
+                               _march_samples(0.3, cfg.lidar_range, 0.25, 0.05))
+        self.mapper = ElevationMapper(cfg.elevation_memory_s)
+
+    def rgbd(self, s: TrueState) -> tuple[np.ndarray, np.ndarray]:
+        scan = self.camera.cast(s.position, s.rot, shade=True)
+        cfg = self.cfg
+        depth = np.where(np.isfinite(scan.distance), scan.distance * self.cam_cos, cfg.camera_range)
+        depth = depth + self.rng.normal(0.0, 1.0, depth.shape) * cfg.depth_noise * depth
+        depth = np.clip(depth, 0.0, cfg.camera_range).astype(np.float32).reshape(CAMERA_SHAPE)
+        rgb = scan.color * 255.0 + self.rng.normal(0.0, cfg.rgb_noise, scan.color.shape)
+        rgb = np.clip(rgb, 0, 255).astype(np.uint8).reshape(CAMERA_SHAPE + (3,))
+        return rgb, depth
+
+    def lidar_scan(self, s: TrueState, time: float) -> np.ndarray:
+        cfg = self.cfg
+        scan = self.lidar.cast(s.position, s.rot, shade=False)
+        hit = np.isfinite(scan.distance)
+        noise = self.rng.normal(0.0, cfg.lidar_noise, scan.distance.shape)
+        ranges = np.where(hit, scan.distance + noise, cfg.lidar_range)
+        ranges = np.clip(ranges, 0.0, cfg.lidar_range).astype(np.float32)
+        # Noisy returns go into the map, as a real range sensor's would.
+        dirs = self.lidar.dirs_robot @ s.rot.T
+        origin = s.position + s.rot @ self.lidar.offset
+        pts = origin[None, :] + dirs[hit] * ranges[hit, None]
+        self.mapper.update(pts, time, float(s.position[0]), float(s.position[1]))
+        return ranges.reshape(LIDAR_SHAPE)
+
+    def elevation(self, s: TrueState, time: float, base_height: float) -> tuple[np.ndarray, np.ndarray]:
+        ground_z = float(s.position[2]) - base_height
+        return self.mapper.read(float(s.position[0]), float(s.position[1]), float(s.rpy[2]), ground_z, time)
+
+    def robot_state(self, s: TrueState, acceleration_world: np.ndarray) -> RobotState:
+        cfg, rng = self.cfg, self.rng
+        to_body = s.rot.T
+        return RobotState(
+            position=s.position + rng.normal(0.0, cfg.position_noise, 3),
+            orientation=s.rpy + rng.normal(0.0, cfg.orientation_noise, 3),
+            linear_velocity=to_body @ s.linear_velocity + rng.normal(0.0, cfg.velocity_noise, 3),
+            angular_velocity=to_body @ s.angular_velocity + rng.normal(0.0, cfg.angular_velocity_noise, 3),
+            linear_acceleration=to_body @ acceleration_world + rng.normal(0.0, cfg.acceleration_noise, 3),
+        )

@@ -1,0 +1,124 @@
+"""TRAL / ECGM: the offset model under synthetic slip, checkpoints, and a tiny real training run."""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+from rider_bench.methods.ecgm import OFFSET_NAMES, ECGMPlanner, OffsetSamples, fit_offset_model
+from rider_bench.methods.lfd_model import LinearBehaviour, load_checkpoint, save_checkpoint
+from rider_bench.methods.sparse_regression import Standardizer
+from rider_bench.methods.terrain_features import (
+    FEATURE_MODALITY,
+    FEATURE_NAMES,
+    MODALITIES,
+    N_FEATURES,
+    FeatureExtractor,
+)
+from rider_bench.methods.tral import TRALPlanner
+
+from rider_bench.errors import UserError
+from rider_bench.planner import (
+    CAMERA_SHAPE,
+    ELEVATION_SHAPE,
+    LIDAR_SHAPE,
+    Action,
+    Observation,
+    RobotState,
+    Task,
+)
+
+MUD = np.array([102, 76, 46], dtype=np.uint8)
+CONCRETE = np.array([140, 140, 140], dtype=np.uint8)
+
+
+def _obs(t: float, v: float, omega: float, mud: bool, rng: np.random.Generator) -> Observation:
+    rgb = np.broadcast_to(MUD if mud else CONCRETE, CAMERA_SHAPE + (3,)).astype(np.int16)
+    rgb = np.clip(rgb + rng.integers(-8, 9, size=rgb.shape), 0, 255).astype(np.uint8)
+    state = RobotState(position=np.zeros(3), orientation=np.zeros(3), linear_velocity=np.array([v, 0.0, 0.0]),
+                       angular_velocity=np.array([0.0, 0.0, omega]), linear_acceleration=np.zeros(3))
+    return Observation(time=t, rgb=rgb, depth=np.full(CAMERA_SHAPE, 30.0, np.float32),
+                       lidar=np.full(LIDAR_SHAPE, 30.0, np.float32),
+                       elevation=np.zeros(ELEVATION_SHAPE, np.float32),
+                       elevation_known=np.ones(ELEVATION_SHAPE, bool), state=state,
+                       waypoint=np.array([10.0, 0.0]), goal=np.array([50.0, 0.0]))
+
+
+def _constant_model(names, groups, modalities, bias) -> LinearBehaviour:
+    f = len(names)
+    return LinearBehaviour(names=tuple(names), groups=np.asarray(groups), modalities=tuple(modalities),
+                           scaler=Standardizer(np.zeros(f), np.ones(f)), weights=np.zeros((f, 2)),
+                           bias=np.asarray(bias, dtype=float), modality_weights=np.zeros(len(modalities)))
+
+
+def _slip_rollout(planner: ECGMPlanner, task: Task, frames: int = 300, seed: int = 0) -> OffsetSamples:
+    """A kinematic robot that executes only 55% of the command on mud (blocks of 40 frames)."""
+    rng = np.random.default_rng(seed)
+    samples = OffsetSamples()
+    planner.recording = samples
+    planner.reset(task, seed)
+    v = omega = 0.0
+    for k in range(frames):
+        mud = (k // 40) % 2 == 1
+        action = planner.act(_obs(k / 15.0, v, omega, mud, rng))
+        keep = 0.55 if mud else 1.0
+        v, omega = keep * action.v, keep * action.omega
+    planner.recording = None
+    return samples
+
+
+def test_ecgm_offset_model_reduces_tracking_error_under_slip():
+    task = Task(world="synthetic", section="test", waypoints=np.array([[50.0, 0.0]]), start_pose=np.zeros(3))
+    expected = _constant_model(FEATURE_NAMES, FEATURE_MODALITY, MODALITIES, [1.5, 0.4])
+    planner = ECGMPlanner(expected=expected, offset=None)
+    errors = []
+    for r in range(3):
+        samples = _slip_rollout(planner, task, seed=r)
+        errors.append(samples.tracking_error())
+        planner.offset = fit_offset_model(samples)
+    errors.append(_slip_rollout(planner, task, seed=9).tracking_error())
+    errors = np.array(errors)
+    # Without an offset the mud frames lose 45%: mean error ~0.3 m/s and ~0.09 rad/s.
+    assert errors[0, 0] > 0.25 and errors[0, 1] > 0.07
+    # Two refits later the executed velocity tracks the expected one much better.
+    assert errors[-1, 0] < 0.35 * errors[0, 0]
+    assert errors[-1, 1] < 0.35 * errors[0, 1]
+    # The offset leans on what reveals mud: colour and the slip history, not the (constant) goal.
+    shares = dict(zip(planner.offset.modalities, planner.offset.modality_weights, strict=True))
+    assert shares["colour"] + shares["history"] + shares["expected"] > 0.5
+
+
+def test_checkpoint_round_trip_and_one_line_errors(tmp_path: Path):
+    model = _constant_model(FEATURE_NAMES, FEATURE_MODALITY, MODALITIES, [1.0, 0.0])
+    path = save_checkpoint(tmp_path / "tral.npz", "tral", {"expected": model}, {"world": "urban"})
+    planner = TRALPlanner(checkpoint=path)
+    assert planner.checkpoint_path() == path
+    assert planner.meta["world"] == "urban"
+    task = Task(world="synthetic", section="test", waypoints=np.array([[50.0, 0.0]]), start_pose=np.zeros(3))
+    planner.reset(task, 0)
+    act = planner.act(_obs(0.0, 0.0, 0.0, False, np.random.default_rng(0)))
+    assert act == Action(1.0, 0.0)
+    assert planner.act(None) == act  # holds its command between frames
+
+    with pytest.raises(UserError, match=r"missing\.npz is missing; make it with `rider-bench train tral"):
+        TRALPlanner(checkpoint=tmp_path / "missing.npz")
+    bad = tmp_path / "corrupt.npz"
+    bad.write_bytes(b"not a zip file")
+    with pytest.raises(UserError, match="corrupt.npz is corrupt"):
+        TRALPlanner(checkpoint=bad)
+    with pytest.raises(UserError, match="format 1 kind 'tral'"):
+        ECGMPlanner(checkpoint=path)  # a TRAL file given to ECGM
+    short = _constant_model(FEATURE_NAMES[:-1], FEATURE_MODALITY[:-1], MODALITIES, [1.0, 0.0])
+    save_checkpoint(tmp_path / "short.npz", "tral", {"expected": short}, {})
+    with pytest.raises(UserError, match=f"{N_FEATURES} *$|expects {N_FEATURES}"):
+        load_checkpoint(tmp_path / "short.npz", "tral", ("expected",), {"expected": FEATURE_NAMES})
+    for err in (UserError("x"),):
+        assert "\n" not in str(err)
+
+
+def test_offset_feature_names_extend_the_frame_features():
+    assert OFFSET_NAMES[:N_FEATURES] == FEATURE_NAMES
+    fx = FeatureExtractor()
+    x = fx.features(_obs(0.0, 1.0, 0.0, True, np.random.default_rng(0)), Action(2.0, 0.0))
+    assert x.shape == (N_FEATURES,)
+    assert x[FEATURE_NAMES.index("slip_ratio_v_1s")] == pytest.approx(0.5)
+    assert x[FEATURE_NAMES.index("ground_mean_r")] > x[FEATURE_NAMES.index("ground_mean_b")]  # brown mud

@@ -94,10 +94,32 @@ def plot_trajectories(world: World, trials: pd.DataFrame, out: Path, title: str 
                 ax.annotate(str(row["reason"]), (end[0], end[1]), xytext=(4, 4), textcoords="offset points",
                             fontsize=7, color=colors[planner], zorder=7)
     if colors:
+        map_legend = ax.get_legend()
         ax.legend(loc="upper right", fontsize=8, framealpha=0.85)
-    ax.set_title(title or f"{world.name} ({world.section}): {len(trials)} trials; x marks a failure")
-    fig.tight_layout()
+        if map_legend is not None:
+            ax.add_artist(map_legend)  # a second legend() call would otherwise drop the map's key
+    _zoom_to_paths(ax, world, trials)
+    heading = title or f"{world.name} ({world.section}): {len(trials)} trials; x marks a failure"
+    ax.set_title(f"{heading}\n{ax.get_title()}", fontsize=10)
+    fig.tight_layout(rect=(0.0, 0.0, 0.86, 1.0))  # the map's key sits right of the axes
     return _save(fig, out)
+
+
+def _zoom_to_paths(ax, world: World, trials: pd.DataFrame, pad: float = 15.0) -> None:
+    """Shortened runs cover a corner of the map: show that corner, not the whole world."""
+    paths = [p for p in (_parse_path(c) for c in trials.get("path", [])) if len(p)]
+    if not paths:
+        return
+    points = np.vstack(paths)
+    x0, x1, y0, y1 = world.extent
+    lo, hi = points.min(axis=0) - pad, points.max(axis=0) + pad
+    # Square the box up so equal-aspect axes do not shrink to a strip.
+    side = float(np.max(hi - lo))
+    centre = (lo + hi) / 2
+    lo, hi = centre - side / 2, centre + side / 2
+    if (hi[0] - lo[0]) < 0.5 * (x1 - x0) and (hi[1] - lo[1]) < 0.5 * (y1 - y0):
+        ax.set_xlim(max(lo[0], x0), min(hi[0], x1))
+        ax.set_ylim(max(lo[1], y0), min(hi[1], y1))
 
 
 def smooth(values: pd.Series, window: int | None = None) -> pd.Series:
@@ -165,7 +187,8 @@ def plot_obs_rate(summary: pd.DataFrame, out: Path, title: str = "") -> Path:
     for k, (column, label, err) in enumerate(panels):
         ax = fig.add_subplot(1, len(panels), k + 1)
         for j, (obs_hz, control_hz) in enumerate(settings):
-            rows = summary[np.isclose(summary["obs_hz"], obs_hz) & np.isclose(summary["control_hz"], control_hz)]
+            same = np.isclose(summary["obs_hz"], obs_hz) & np.isclose(summary["control_hz"], control_hz)
+            rows = summary[same]
             rows = rows.set_index("planner").reindex(planners)
             yerr = rows[err].to_numpy(float) if err else None
             ax.bar(x + (j - (len(settings) - 1) / 2) * width, rows[column].to_numpy(float), width,

@@ -41,10 +41,11 @@ from gymnasium import spaces
 
 from rider_bench.planner import CAMERA_SHAPE, ELEVATION_SHAPE, STATE_DIM, Action, Observation, Task
 from rider_bench.rewards import FINAL_WEIGHTS, reward_terms
+from rider_bench.sim.sensors import SensorConfig
 from rider_bench.trial import EpisodeConfig
 from rider_bench.worlds.world import World
 
-DEPTH_RANGE_M = 20.0  # depth at or past this range maps to 255 in the combined image
+DEPTH_RANGE_M = SensorConfig().camera_range  # depth at this range (nothing hit) maps to 255
 ELEVATION_LIMIT_M = 10.0  # elevation values are clipped to +-this (keeps the Box finite)
 GOAL_LIMIT_M = 5000.0  # robot-frame coordinates are clipped to +-this
 STATE_LIMIT = 1.0e4
@@ -52,6 +53,8 @@ IMAGE_MODES = ("rgbd", "separate")
 # Reasons that end an episode by the agent's own doing (terminated); "timeout" is a time limit
 # (truncated). The harness-only reasons never occur here because no planner is being timed.
 TRUNCATING_REASONS = ("timeout",)
+SEGMENT_TRIES = 10  # random stretches tried before accepting a start near an obstacle
+START_CLEARANCE_M = 1.5  # a random stretch must not start this close to an obstacle
 RESET_OPTION_KEYS = ("world", "section", "route_length", "segment_length", "obs_hz", "control_hz")
 
 
@@ -197,6 +200,7 @@ class RiderNavEnv(gym.Env):
         }
         self._world: World | None = None  # loaded lazily, reloaded when a reset option changes it
         self._episode: Any = None
+        self._episode_key: tuple[int, EpisodeConfig] | None = None
         self._task: Task | None = None
         self._last_obs: dict[str, np.ndarray] | None = None
         self._prev_remaining = 0.0
@@ -239,22 +243,40 @@ class RiderNavEnv(gym.Env):
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         super().reset(seed=seed)
         self._apply_options(options)
-        from rider_bench.sim.episode import Episode
-
-        world = self.world
-        if self._settings["segment_length"] is not None:
-            segment = sample_segment(world.route, float(self._settings["segment_length"]), self.np_random)
-            world = world_for_segment(world, segment)
+        base = self.world
+        episode = self._episode_for(base)
         trial_seed = int(self.np_random.integers(0, 2**31 - 1))
-        self.close()
-        self._episode = Episode(world, self.config, seed=trial_seed)
-        task, first = self._episode.reset()
+        for _ in range(SEGMENT_TRIES):
+            if self._settings["segment_length"] is not None:
+                segment = sample_segment(base.route, float(self._settings["segment_length"]), self.np_random)
+                # The scene (terrain, obstacles) is the same for every stretch, so the episode's
+                # PyBullet world is kept and only the route it reads at reset is swapped.
+                episode.world = world_for_segment(base, segment)
+            else:
+                episode.world = base
+            task, first = episode.reset(seed=trial_seed)
+            start = episode.privileged()
+            dists = start.obstacle_distances
+            clear = dists.size == 0 or float(np.min(dists)) > START_CLEARANCE_M
+            if clear or self._settings["segment_length"] is None:
+                break
         self._task = task
         self._scaling = ActionScaling(task.max_speed, task.max_omega, self.v_range)
         self._last_obs = encode_observation(first, self.image_mode)
-        self._prev_remaining = float(world.route_length)
-        info = {"trial_seed": trial_seed, "route_length": float(world.route_length)}
+        self._prev_remaining = float(start.route_remaining)
+        info = {"trial_seed": trial_seed, "route_length": float(episode.world.route_length),
+                "route_remaining": self._prev_remaining}
         return copy_observation(self._last_obs), info
+
+    def _episode_for(self, world: World) -> Any:
+        """The episode for `world`, built once (building a PyBullet scene takes seconds)."""
+        from rider_bench.sim.episode import Episode
+
+        if self._episode is None or self._episode_key != (id(world), self.config):
+            self.close()
+            self._episode = Episode(world, self.config)
+            self._episode_key = (id(world), self.config)
+        return self._episode
 
     def step(self, action: np.ndarray):
         if self._episode is None or self._scaling is None or self._last_obs is None:

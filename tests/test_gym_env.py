@@ -1,0 +1,176 @@
+"""The Gymnasium env and the sb3-ppo baseline: env checkers, eq. (2) reward, learn -> save -> plan."""
+
+from __future__ import annotations
+
+import json
+import warnings
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env as gym_check_env
+from rider_bench.methods.sb3_baseline import BUDGETS, SB3PPOPlanner, train_ppo
+from rider_bench.worlds.testing import flat_world
+from stable_baselines3.common.env_checker import check_env as sb3_check_env
+
+from rider_bench.errors import UserError
+from rider_bench.gym_env import ActionScaling, RiderNavEnv, sample_segment, world_for_segment
+from rider_bench.rewards import FINAL_WEIGHTS
+from rider_bench.sim.episode import run_trial
+from rider_bench.trial import REASONS, EpisodeConfig
+
+
+def small_env(**kwargs) -> RiderNavEnv:
+    return RiderNavEnv(world=flat_world(route_length=12.0), section="eval", **kwargs)
+
+
+def test_gymnasium_env_checker_passes():
+    env = small_env()
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # render-mode notes; failures raise AssertionError
+        gym_check_env(env, skip_render_check=True)
+    env.close()
+
+
+def test_sb3_env_checker_passes():
+    env = small_env(image_mode="separate")
+    with warnings.catch_warnings():
+        # SB3 warns that the 2-D elevation grid is "unconventional"; our extractor handles it.
+        warnings.simplefilter("ignore")
+        sb3_check_env(env, warn=True)
+    assert set(env.observation_space.spaces) == {"rgb", "depth", "elevation", "state", "goal"}
+    env.close()
+
+
+def test_spaces_match_the_issue():
+    env = small_env()
+    space = env.observation_space
+    assert space["image"].shape == (48, 64, 4) and space["image"].dtype == np.uint8
+    assert space["elevation"].shape == (32, 32) and space["state"].shape == (15,)
+    assert space["goal"].shape == (4,)
+    assert env.action_space.shape == (2,) and float(env.action_space.low.min()) == -1.0
+    obs, _ = env.reset(seed=3)
+    assert obs in space
+    env.close()
+
+
+def test_registered_ids_default_to_the_train_section():
+    assert gym.spec("RiderBench/Urban-v0").kwargs == {"world": "urban", "section": "train"}
+    assert gym.spec("RiderBench/Marsh-v0").kwargs == {"world": "marsh", "section": "train"}
+    env = gym.make("RiderBench/Marsh-v0", section="eval")  # construction loads nothing yet
+    assert env.unwrapped._settings["section"] == "eval"
+    env.close()
+
+
+def test_reward_is_eq2_from_privileged_terms():
+    weights = (0.5, 0.3, 0.2)
+    env = small_env(reward_weights=weights)
+    env.reset(seed=0)
+    goal_terms = []
+    for _ in range(10):
+        _, reward, terminated, truncated, info = env.step(np.array([1.0, 0.0], np.float32))
+        expected = weights[0] * info["r_goal"] + weights[1] * info["r_align"] + weights[2] * info["r_obs"]
+        assert reward == pytest.approx(expected)
+        assert -1.0 <= info["r_align"] <= 0.0
+        goal_terms.append(info["r_goal"])
+        if terminated or truncated:
+            break
+    # Full speed straight along the route: about 0.2 m of progress per 1/15 s step once moving.
+    assert sum(goal_terms) > 0.5
+    env.close()
+
+
+def test_default_weights_are_the_final_curriculum_stage():
+    assert small_env().reward_weights == FINAL_WEIGHTS
+
+
+def test_time_limit_truncates_and_collision_style_end_terminates():
+    env = small_env(config=EpisodeConfig(max_time=0.5))
+    env.reset(seed=1)
+    for _ in range(20):
+        _, _, terminated, truncated, info = env.step(np.zeros(2, np.float32))
+        if terminated or truncated:
+            break
+    assert truncated and not terminated and info["reason"] == "timeout"
+    env.close()
+
+
+def test_slow_sensor_repeats_the_last_observation():
+    env = small_env(obs_hz=5.0, control_hz=15.0)
+    prev, _ = env.reset(seed=2)
+    frames, repeats = 0, 0
+    for _ in range(9):
+        obs, *_, info = env.step(np.array([0.5, 0.0], np.float32))
+        if info["new_frame"]:
+            frames += 1
+        else:
+            repeats += 1
+            assert all(np.array_equal(obs[k], prev[k]) for k in obs)
+        prev = obs
+    assert frames == 3 and repeats == 6
+    env.close()
+
+
+def test_reset_with_a_seed_is_reproducible_and_seeds_differ():
+    env = small_env()
+    a, info_a = env.reset(seed=11)
+    b, info_b = env.reset(seed=11)
+    c, info_c = env.reset(seed=12)
+    assert info_a["trial_seed"] == info_b["trial_seed"] != info_c["trial_seed"]
+    assert all(np.array_equal(a[k], b[k]) for k in a)
+    env.close()
+
+
+def test_action_scaling_maps_the_box_onto_v_range():
+    scaling = ActionScaling(max_speed=3.0, max_omega=2.0, v_range=(-0.25, 1.0))
+    assert scaling.command(np.array([1.0, -1.0])).v == pytest.approx(3.0)
+    assert scaling.command(np.array([-1.0, 0.0])).v == pytest.approx(-0.75)
+    assert scaling.command(np.array([5.0, 1.0])).omega == pytest.approx(2.0)  # clipped to the box
+
+
+def test_route_segments_cover_the_requested_length():
+    world = flat_world(route_length=60.0)
+    rng = np.random.default_rng(0)
+    for _ in range(20):
+        seg = sample_segment(world.route, 20.0, rng)
+        part = world_for_segment(world, seg)
+        assert 0 <= seg.first < seg.last <= len(world.route) - 1
+        assert part.route_length >= min(20.0, world.route_length) - 1e-6 or seg.last == len(world.route) - 1
+
+
+@pytest.fixture(scope="module")
+def quick_checkpoint(tmp_path_factory) -> Path:
+    out = tmp_path_factory.mktemp("sb3") / "sb3_ppo.pt"
+    return train_ppo(flat_world(route_length=12.0), "eval", BUDGETS["quick"], out, seed=0, progress=False)
+
+
+@pytest.mark.slow
+def test_learned_model_loads_as_a_planner_and_completes_a_trial(quick_checkpoint):
+    meta = json.loads(quick_checkpoint.with_suffix(".json").read_text())
+    assert meta["training"]["timesteps"] >= BUDGETS["quick"].total_timesteps
+    planner = SB3PPOPlanner(checkpoint=quick_checkpoint)
+    config = EpisodeConfig(max_time=3.0)
+    world = flat_world(route_length=12.0)
+    first = run_trial(world, planner, config, seed=4)
+    again = run_trial(world, planner, config, seed=4)
+    assert first.reason in REASONS and first.reason not in ("planner_error", "planner_timeout"), first.error
+    assert first.n_acts > 0 and first.distance > 0.0
+    np.testing.assert_allclose(first.path, again.path)  # mean actions: same seed, same trial
+
+
+def test_mismatched_checkpoint_is_one_line_user_error(quick_checkpoint, tmp_path):
+    bad = tmp_path / "bad.pt"
+    bad.write_bytes(quick_checkpoint.read_bytes())
+    meta = json.loads(quick_checkpoint.with_suffix(".json").read_text())
+    meta["policy"]["net_arch"] = {"pi": [8], "vf": [8]}
+    bad.with_suffix(".json").write_text(json.dumps(meta))
+    with pytest.raises(UserError, match="does not match") as err:
+        SB3PPOPlanner(checkpoint=bad)
+    assert "\n" not in str(err.value)
+    meta["format"] = "something-else"
+    bad.with_suffix(".json").write_text(json.dumps(meta))
+    with pytest.raises(UserError, match="not an sb3-ppo checkpoint"):
+        SB3PPOPlanner(checkpoint=bad)
+    with pytest.raises(UserError, match="not found"):
+        SB3PPOPlanner(checkpoint=tmp_path / "missing.pt")

@@ -1,0 +1,150 @@
+"""MPPI-S and MPPI-G: the paper's classical-control baselines, on pytorch-mppi.
+
+One sampler (pytorch_mppi.MPPI with the settings below), one model (mppi_model.SkidSteerModel)
+and one cost structure (mppi_cost); the two variants differ only in their CostWeights.
+
+Frames and the act(None) protocol: when a sensor frame arrives, the planner fixes a local
+frame at the robot's pose, builds that frame's cost map and starts from the measured speed.
+On ticks without a frame it propagates its own model by one control period with the action
+it just sent and re-optimises from that predicted state in the same local frame (the nominal
+control sequence is shifted by one step on every tick, as pytorch-mppi does).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+from pytorch_mppi import MPPI
+from rider_bench.methods.mppi_cost import MPPI_G, MPPI_S, CostWeights, TrajectoryCost, build_cost_map
+from rider_bench.methods.mppi_model import CONTROL_DIM, STATE_DIM, VELOCITY_DIM, SkidSteerModel
+
+from rider_bench.planner import Action, Observation, Task
+
+
+@dataclass(frozen=True)
+class SamplerSettings:
+    """Shared by both variants (the paper compares costs, not samplers)."""
+
+    num_samples: int = 1024  # K
+    horizon: int = 30  # T control periods: 2 s at 15 Hz, 6 m at full speed, inside the 8 m map
+    sigma_v: float = 1.0  # m/s noise std on the speed command: explores stop .. full speed in a few samples
+    sigma_omega: float = 1.2  # rad/s noise std on the turn command: a swerve within one horizon
+    lambda_: float = 0.1  # temperature in cost units: a sample 0.3 worse keeps e^-3 of the weight
+    min_speed: float = -1.0  # m/s; a little reverse lets the robot back out of a dead end
+
+
+def _as_tensor(values: np.ndarray) -> torch.Tensor:
+    return torch.as_tensor(np.asarray(values, dtype=np.float32))
+
+
+class SeededMPPI(MPPI):
+    """pytorch-mppi's MPPI drawing its noise from its own generator instead of torch's global one.
+
+    The sampling scheme is the library's; only the random source changes, so a trial's seed
+    fixes its samples without touching global RNG state shared with other planners.
+    """
+
+    def __init__(self, *args, generator: torch.Generator, **kwargs) -> None:
+        self.generator = generator
+        super().__init__(*args, **kwargs)
+
+    def _sample_noise(self, shape):
+        z = torch.randn(*shape, self.nu, device=self.d, dtype=self.dtype, generator=self.generator)
+        if self._diagonal_sigma:
+            return z * self._noise_sigma_sqrt_diag + self.noise_mu
+        return z @ self._noise_sigma_chol.T + self.noise_mu
+
+
+class MPPIPlanner:
+    """Base class; the subclasses only choose `name` and `weights`."""
+
+    name = "mppi"
+    weights: CostWeights = MPPI_S
+    default_checkpoint = None
+
+    def __init__(self, sampler: SamplerSettings | None = None, weights: CostWeights | None = None) -> None:
+        self.sampler = sampler or SamplerSettings()
+        if weights is not None:
+            self.weights = weights
+        self._mppi: SeededMPPI | None = None
+        self._task: Task | None = None
+
+    def config(self) -> dict:
+        return {"sampler": vars(self.sampler).copy(), "weights": self.weights.as_dict()}
+
+    def checkpoint_path(self) -> None:
+        return None
+
+    # ---- protocol ---------------------------------------------------------------------------
+    def reset(self, task: Task, seed: int) -> None:
+        self._task = task
+        s = self.sampler
+        self.model = SkidSteerModel(dt=task.control_dt)
+        self.cost = TrajectoryCost(weights=self.weights, model=self.model)
+        generator = torch.Generator().manual_seed(int(seed))
+        self._zero_cost = torch.zeros(s.num_samples)
+        self._mppi = SeededMPPI(
+            self.model.velocity_step,  # the sampler steps (v, omega); the cost integrates the pose
+            lambda state, action: self._zero_cost,  # everything is scored per trajectory, below
+            nx=VELOCITY_DIM,
+            noise_sigma=torch.diag(torch.tensor([s.sigma_v**2, s.sigma_omega**2])),
+            num_samples=s.num_samples,
+            horizon=s.horizon,
+            lambda_=s.lambda_,
+            u_min=torch.tensor([s.min_speed, -task.max_omega]),
+            u_max=torch.tensor([task.max_speed, task.max_omega]),
+            U_init=torch.zeros(s.horizon, CONTROL_DIM),
+            terminal_state_cost=self.cost,
+            generator=generator,
+        )
+        pose = np.asarray(task.start_pose, dtype=float)
+        # Until the first frame: a local frame at the start pose, no map, aim at the first waypoint.
+        self._state = torch.zeros(STATE_DIM)
+        self.cost.target = _as_tensor(_to_local(task.waypoints[min(1, len(task.waypoints) - 1)], pose))
+
+    def act(self, obs: Observation | None) -> Action:
+        if self._mppi is None or self._task is None:
+            raise RuntimeError("act() called before reset()")
+        if obs is not None:
+            self._start_frame(obs)
+        self.cost.start = self._state[:3]
+        control = self._mppi.command(self._state[3:])
+        # The command executes for one control period: the next tick starts where the model says.
+        self._state = self.model.predict(self._state, control)
+        return Action(v=float(control[0]), omega=float(control[1]))
+
+    # ---- internals --------------------------------------------------------------------------
+    def _start_frame(self, obs: Observation) -> None:
+        self.cost.cost_map = build_cost_map(obs.elevation, obs.elevation_known, self.weights)
+        waypoint = np.asarray(obs.waypoint, dtype=float)
+        goal = np.asarray(obs.goal, dtype=float)
+        # The goal replaces the waypoint once it is the nearer one (last leg, or a shortcut at the end).
+        target = goal if np.linalg.norm(goal) <= np.linalg.norm(waypoint) else waypoint
+        self.cost.target = _as_tensor(target)
+        v = float(obs.state.linear_velocity[0])
+        omega = float(obs.state.angular_velocity[2])
+        self._state = torch.tensor([0.0, 0.0, 0.0, v, omega])
+
+
+def _to_local(point: np.ndarray, pose: np.ndarray) -> np.ndarray:
+    """World point -> frame of `pose` (x, y, yaw)."""
+    dx, dy = np.asarray(point, dtype=float)[:2] - pose[:2]
+    c, s = math.cos(pose[2]), math.sin(pose[2])
+    return np.array([c * dx + s * dy, -s * dx + c * dy])
+
+
+class MPPIS(MPPIPlanner):
+    """MPPI-S: highly conservative obstacle avoidance."""
+
+    name = "mppi-s"
+    weights = MPPI_S
+
+
+class MPPIG(MPPIPlanner):
+    """MPPI-G: greedy minimum-time goal reaching."""
+
+    name = "mppi-g"
+    weights = MPPI_G

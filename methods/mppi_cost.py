@@ -1,0 +1,256 @@
+"""The two MPPI cost functions and the per-frame cost map they read.
+
+Once per sensor frame the robot-centric elevation grid (32 x 32 cells of 0.5 m, rows along
++x forward, columns along +y left) becomes one combined cost map on a 4x finer grid: a
+lethal layer where the ground rises by more than a step or a slope limit (obstacles show up
+as tall cells), a distance field to those cells for the footprint and the repulsion, a
+roughness layer and an unknown-cell layer. Every sampled state then costs one integer
+gather per footprint circle, so the map never slows the sampler down.
+
+MPPI-S and MPPI-G share everything here except the numbers in :class:`CostWeights`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, field
+
+import numpy as np
+import torch
+from rider_bench.methods.mppi_model import SkidSteerModel
+from scipy import ndimage
+
+from rider_bench.planner import ELEVATION_RESOLUTION, ELEVATION_SHAPE
+
+# ---- Map geometry -------------------------------------------------------------------------
+FINE_FACTOR = 4  # fine cells per elevation cell side: 0.125 m, well under the footprint radius
+FINE_RESOLUTION = ELEVATION_RESOLUTION / FINE_FACTOR
+FINE_SHAPE = (ELEVATION_SHAPE[0] * FINE_FACTOR, ELEVATION_SHAPE[1] * FINE_FACTOR)
+PADDED_SHAPE = (FINE_SHAPE[0] + 2, FINE_SHAPE[1] + 2)  # one border ring holds the off-map cost
+HEADING_BINS = 16  # footprint lookup table per 22.5 deg of heading: under 7 cm error at the front circle
+HALF_EXTENT = (ELEVATION_SHAPE[0] * ELEVATION_RESOLUTION / 2, ELEVATION_SHAPE[1] * ELEVATION_RESOLUTION / 2)
+
+# ---- What counts as untraversable (shared by both variants: it is a property of the robot) --
+MAX_STEP_M = 0.20  # a cell higher than a neighbour by this is an obstacle or a ledge the wheels cannot climb
+MAX_SLOPE = 0.60  # rise over run (31 deg); steeper ground risks the 45 deg flip limit once pitched on bumps
+NO_OBSTACLE_DISTANCE_M = 99.0  # distance-field value when the frame shows no lethal cell at all
+
+# ---- Robot footprint (the benchmark base, 0.99 m x 0.67 m) covered by three circles --------
+FOOTPRINT_RADIUS_M = 0.36  # half the width plus a little for the wheel bulge
+FOOTPRINT_OFFSETS_M = (-0.31, 0.0, 0.31)  # circle centres along the body axis: rear, middle, front
+
+# ---- Cost units: per-step costs are rates multiplied by the control period (cost-seconds) ---
+LETHAL_COST = 1000.0  # per second with the footprint on a lethal cell: dwarfs every other term
+
+
+@dataclass(frozen=True)
+class CostWeights:
+    """The numbers that make a variant. Every field's reason is in MPPI_S / MPPI_G below."""
+
+    inflation_m: float  # added to the footprint radius before counting a collision
+    repulsion_weight: float  # cost per second at the inflated footprint's edge, falling to 0 at the range
+    repulsion_range_m: float  # clearance beyond the inflated footprint where repulsion reaches 0
+    roughness_weight: float  # cost per second per metre of local height standard deviation
+    slope_weight: float  # cost per second per unit of (sub-lethal) slope
+    unknown_weight: float  # cost per second on cells no LiDAR return fell in (shadows, far field)
+    target_speed: float  # m/s the speed term aims at
+    speed_weight: float  # cost per second per (m/s)^2 off the target speed
+    progress_weight: float  # cost per second per metre of distance left to the target
+    terminal_weight: float  # cost per metre left to the target at the horizon's end
+    heading_weight: float  # cost per second of (1 - cos heading error to the target)
+    turn_weight: float  # cost per second per (rad/s)^2 of turning: smooth paths
+
+    def as_dict(self) -> dict:
+        return asdict(self)
+
+
+# MPPI-S: highly conservative obstacle avoidance (the paper's "S").
+MPPI_S = CostWeights(
+    inflation_m=0.40,  # keeps 0.4 m of air between the body and anything lethal
+    repulsion_weight=10.0,  # strong: a second at the inflated edge costs 10, a second stopped 1.1
+    repulsion_range_m=1.0,  # pushes the path up to 1 m beyond the inflated edge: wide detours
+    roughness_weight=30.0,  # bumpy cells (10 cm std) cost 3 per second: prefers smooth ground
+    slope_weight=4.0,  # prefers flat ground over climbs that stay below the lethal slope
+    unknown_weight=2.0,  # unseen cells may hide obstacles: mild preference for seen ground
+    target_speed=1.5,  # moderate speed: time to react to what the next frame shows
+    speed_weight=5.0,  # holds ~1.5 m/s against the progress pull (equilibrium 1.65 m/s, docs/mppi.md)
+    progress_weight=0.5,  # steady but gentle pull toward the waypoint
+    terminal_weight=1.0,  # the horizon's end should be nearer the waypoint
+    heading_weight=1.0,  # keeps facing the waypoint when nothing is in the way
+    turn_weight=0.2,  # damps MPPI's jitter in omega
+)
+
+# MPPI-G: greedy minimum-time goal reaching (the paper's "G").
+MPPI_G = CostWeights(
+    inflation_m=0.0,  # only real footprint collisions count
+    repulsion_weight=0.0,  # no margin: happy to brush past obstacles
+    repulsion_range_m=0.0,
+    roughness_weight=0.0,  # terrain quality is ignored
+    slope_weight=0.0,
+    unknown_weight=0.0,  # drives into unseen ground
+    target_speed=3.0,  # full speed, the paper's cap
+    speed_weight=2.0,  # anything slower than full speed is paid for
+    progress_weight=3.0,  # strong pull: distance left is what minimum time means
+    terminal_weight=6.0,
+    heading_weight=1.0,  # same facing term as MPPI-S
+    turn_weight=0.2,  # same smoothing as MPPI-S
+)
+
+
+@dataclass
+class CostMap:
+    """A frame's combined map: body cost per second by (heading bin, row, col), flattened for gather."""
+
+    values: torch.Tensor  # (HEADING_BINS * PADDED_SHAPE[0] * PADDED_SHAPE[1],) float32, flattened
+    lethal: np.ndarray  # ELEVATION_SHAPE bool, kept for tests and debugging
+    clearance: np.ndarray  # FINE_SHAPE float, metres from each fine cell to the nearest lethal cell
+
+
+def lethal_cells(elevation: np.ndarray, known: np.ndarray) -> np.ndarray:
+    """Known cells that rise more than MAX_STEP_M above a known neighbour, or lie on too steep a slope.
+
+    Only the higher side of a step is marked, so an obstacle's footprint is not grown by a cell.
+    """
+    h = np.asarray(elevation, dtype=np.float64)
+    known = np.asarray(known, dtype=bool)
+    ring = np.ones((3, 3), dtype=bool)
+    ring[1, 1] = False
+    lowest_neighbour = ndimage.minimum_filter(np.where(known, h, np.inf), footprint=ring, mode="constant",
+                                              cval=np.inf)
+    step = np.where(np.isfinite(lowest_neighbour), h - lowest_neighbour, 0.0)
+    return known & ((step > MAX_STEP_M) | (slope_of(h, known) > MAX_SLOPE))
+
+
+def slope_of(h: np.ndarray, known: np.ndarray) -> np.ndarray:
+    """Rise over run from central differences, only where both neighbours on an axis are known."""
+    res = ELEVATION_RESOLUTION
+    gx = np.zeros_like(h)
+    gy = np.zeros_like(h)
+    both_x = known[2:, :] & known[:-2, :]
+    both_y = known[:, 2:] & known[:, :-2]
+    gx[1:-1, :] = np.where(both_x, (h[2:, :] - h[:-2, :]) / (2 * res), 0.0)
+    gy[:, 1:-1] = np.where(both_y, (h[:, 2:] - h[:, :-2]) / (2 * res), 0.0)
+    return np.where(known, np.hypot(gx, gy), 0.0)
+
+
+def roughness_of(h: np.ndarray, known: np.ndarray) -> np.ndarray:
+    """Standard deviation of the known heights in each 3x3 neighbourhood (metres)."""
+    w = known.astype(np.float64)
+    hk = np.where(known, h, 0.0)
+    n = ndimage.uniform_filter(w, size=3, mode="constant")
+    mean = ndimage.uniform_filter(hk, size=3, mode="constant") / np.maximum(n, 1e-9)
+    mean_sq = ndimage.uniform_filter(hk * hk, size=3, mode="constant") / np.maximum(n, 1e-9)
+    return np.where(known, np.sqrt(np.maximum(mean_sq - mean * mean, 0.0)), 0.0)
+
+
+def build_cost_map(elevation: np.ndarray, known: np.ndarray, weights: CostWeights) -> CostMap:
+    """Everything in the cost that depends on the frame's map, as one footprint-aware lookup table.
+
+    First a point cost on the fine grid (lethal within the inflated footprint radius of a
+    lethal cell, repulsion, roughness, slope, unknown), padded by a ring that stands for
+    "off the map"; then, per heading bin, the maximum over the footprint circles of that
+    point cost, so one gather at (heading, x, y) answers for the whole body.
+    """
+    h = np.asarray(elevation, dtype=np.float64)
+    known = np.asarray(known, dtype=bool)
+    lethal = lethal_cells(h, known)
+    lethal_fine = _upsample(lethal)
+    if lethal_fine.any():
+        # Distance from each fine cell centre to the nearest lethal fine cell (the obstacle's edge
+        # to within half a fine cell).
+        clearance = ndimage.distance_transform_edt(~lethal_fine, sampling=FINE_RESOLUTION)
+    else:
+        clearance = np.full(FINE_SHAPE, NO_OBSTACLE_DISTANCE_M)
+
+    radius = FOOTPRINT_RADIUS_M + weights.inflation_m
+    cost = np.where(clearance < radius, LETHAL_COST, 0.0)
+    if weights.repulsion_weight > 0.0 and weights.repulsion_range_m > 0.0:
+        closeness = np.clip(1.0 - (clearance - radius) / weights.repulsion_range_m, 0.0, 1.0)
+        cost += weights.repulsion_weight * closeness**2
+    coarse = np.zeros(ELEVATION_SHAPE)
+    if weights.roughness_weight > 0.0:
+        coarse += weights.roughness_weight * roughness_of(h, known)
+    if weights.slope_weight > 0.0:
+        coarse += weights.slope_weight * np.minimum(slope_of(h, known), MAX_SLOPE)
+    coarse += weights.unknown_weight * (~known)
+    cost += _upsample(coarse)
+
+    point = np.full(PADDED_SHAPE, weights.unknown_weight, dtype=np.float32)  # off the map is unseen ground
+    point[1:-1, 1:-1] = cost
+    body = footprint_max(point)
+    return CostMap(values=torch.from_numpy(body.reshape(-1)), lethal=lethal, clearance=clearance)
+
+
+def _upsample(coarse: np.ndarray) -> np.ndarray:
+    """Elevation-grid layer -> fine grid, each cell repeated FINE_FACTOR times along both axes."""
+    return np.repeat(np.repeat(coarse, FINE_FACTOR, axis=0), FINE_FACTOR, axis=1)
+
+
+def footprint_max(point: np.ndarray) -> np.ndarray:
+    """(HEADING_BINS, *PADDED_SHAPE): worst point cost under the circles of a body centred in each cell."""
+    reach = int(np.ceil(max(abs(d) for d in FOOTPRINT_OFFSETS_M) / FINE_RESOLUTION)) + 1
+    edged = np.pad(point, reach, mode="edge")  # beyond the ring stays "off the map"
+    rows, cols = point.shape
+    out = np.empty((HEADING_BINS, rows, cols), dtype=np.float32)
+    half = HEADING_BINS // 2
+    for b in range(half):
+        heading = b * 2.0 * np.pi / HEADING_BINS
+        np.copyto(out[b], point)
+        for d in FOOTPRINT_OFFSETS_M:
+            if d == 0.0:
+                continue  # the centre circle is `point` itself
+            di = int(round(d * np.cos(heading) / FINE_RESOLUTION))
+            dj = int(round(d * np.sin(heading) / FINE_RESOLUTION))
+            np.maximum(out[b], edged[reach + di:reach + di + rows, reach + dj:reach + dj + cols], out=out[b])
+    # The circles sit symmetrically about the centre, so the opposite heading covers the same cells.
+    out[half:] = out[:half]
+    return out
+
+
+def map_lookup(values: torch.Tensor, x: torch.Tensor, y: torch.Tensor, yaw: torch.Tensor) -> torch.Tensor:
+    """Cost per second of the body at local-frame poses: one gather; off-map points read the border ring."""
+    rows, cols = PADDED_SHAPE
+    # Row/col of the padded grid (+1 for the ring); truncation equals floor after clamping at 0.
+    scale = 1.0 / FINE_RESOLUTION
+    row = (x * scale + (HALF_EXTENT[0] * scale + 1.0)).clamp_(0, rows - 1).trunc_()
+    col = (y * scale + (HALF_EXTENT[1] * scale + 1.0)).clamp_(0, cols - 1).trunc_()
+    heading = (yaw * (HEADING_BINS / (2.0 * np.pi)) + 0.5).floor_().remainder_(HEADING_BINS)
+    index = heading.mul_(rows).add_(row).mul_(cols).add_(col)  # exact in float32: below 2**24
+    return values.take(index.long())
+
+
+@dataclass
+class TrajectoryCost:
+    """Cost of whole sampled trajectories, evaluated once per optimisation over all K x T states.
+
+    pytorch-mppi steps the velocity lag and hands over the (v, omega) sequences; the poses
+    are integrated here in one pass (see mppi_model).
+    """
+
+    weights: CostWeights
+    model: SkidSteerModel
+    cost_map: CostMap | None = None
+    target: torch.Tensor | None = None  # (2,) local-frame point the robot should make progress to
+    start: torch.Tensor = field(default_factory=lambda: torch.zeros(3))  # (x, y, yaw) of the rollouts' start
+
+    def __call__(self, states: torch.Tensor, actions: torch.Tensor) -> torch.Tensor:
+        """(1, K, T, 2) velocity sequences and (1, K, T, 2) commands -> (K,) costs."""
+        velocities = states[0]
+        x, y, yaw, cos, sin = self.model.integrate_pose(self.start, velocities)
+        v, omega = velocities.unbind(-1)
+        w = self.weights
+        rate = (v - w.target_speed).square_().mul_(w.speed_weight)
+        rate.add_(omega.square(), alpha=w.turn_weight)
+        if self.cost_map is not None:
+            rate.add_(map_lookup(self.cost_map.values, x, y, yaw))
+        terminal = 0.0
+        if self.target is not None:
+            dx = self.target[0] - x
+            dy = self.target[1] - y
+            distance = torch.hypot(dx, dy)
+            rate.add_(distance, alpha=w.progress_weight)
+            if w.heading_weight > 0.0:
+                # 1 - cos(heading error) between the direction of travel and the bearing to the target.
+                facing = (dx * cos + dy * sin).div_(distance.clamp(min=1e-3))
+                rate.add_(1.0 - facing, alpha=w.heading_weight)
+            terminal = w.terminal_weight * distance[:, -1]
+        return self.model.dt * rate.sum(dim=-1) + terminal

@@ -13,6 +13,7 @@ import csv
 import time
 from collections.abc import Callable
 from dataclasses import asdict, dataclass
+from functools import partial
 from pathlib import Path
 from typing import Any
 
@@ -78,9 +79,10 @@ class TrainBudget:
 
     total_timesteps: int
     wall_clock_s: float
-    n_steps: int = 512  # rollout length per update (one env)
+    n_envs: int = 1  # more than one runs each env in its own process (SubprocVecEnv)
+    n_steps: int = 256  # rollout length per env per update
     batch_size: int = 128
-    n_epochs: int = 4
+    n_epochs: int = 5
     learning_rate: float = 3e-4
     gamma: float = 0.99
     gae_lambda: float = 0.95
@@ -95,7 +97,8 @@ class TrainBudget:
 BUDGETS: dict[str, TrainBudget] = {
     "quick": TrainBudget(total_timesteps=64, wall_clock_s=120.0, n_steps=32, batch_size=32, n_epochs=1,
                          segment_length=30.0, checkpoint_every_s=1e9),
-    "full": TrainBudget(total_timesteps=300_000, wall_clock_s=40 * 60.0),
+    # About 0.1 s per env step on the shared 2-core sandbox: 50 min gives some 30-50k steps.
+    "full": TrainBudget(total_timesteps=300_000, wall_clock_s=50 * 60.0, n_envs=2),
 }
 
 
@@ -109,8 +112,8 @@ class TrainingMonitor(BaseCallback):
         self.start = time.monotonic()
         self.last_save = self.start
         self.episodes: list[dict[str, Any]] = []
-        self._ep_reward = 0.0
-        self._ep_len = 0
+        self._ep_reward = np.zeros(budget.n_envs)
+        self._ep_len = np.zeros(budget.n_envs, dtype=int)
         self._progress: Progress | None = None
         self._bar: Any = None
 
@@ -126,22 +129,22 @@ class TrainingMonitor(BaseCallback):
             self._progress.start()
             self._bar = self._progress.add_task("", total=self.budget.total_timesteps)
 
-    def _record_episode(self, info: dict[str, Any]) -> None:
+    def _record_episode(self, env_index: int, info: dict[str, Any]) -> None:
         reason = info.get("reason") or ("timeout" if info.get("TimeLimit.truncated") else "")
-        row = {"episode": len(self.episodes), "episode_reward": round(self._ep_reward, 4),
-               "episode_length": self._ep_len, "reason": reason, "timesteps": self.num_timesteps,
-               "wall_s": round(time.monotonic() - self.start, 1)}
+        row = {"episode": len(self.episodes), "episode_reward": round(float(self._ep_reward[env_index]), 4),
+               "episode_length": int(self._ep_len[env_index]), "reason": reason,
+               "timesteps": self.num_timesteps, "wall_s": round(time.monotonic() - self.start, 1)}
         self.episodes.append(row)
         if self.log_path is not None:
             with self.log_path.open("a", newline="") as f:
                 csv.writer(f).writerow([row[c] for c in LOG_COLUMNS])
-        self._ep_reward, self._ep_len = 0.0, 0
+        self._ep_reward[env_index], self._ep_len[env_index] = 0.0, 0
 
     def _on_step(self) -> bool:
-        self._ep_reward += float(self.locals["rewards"][0])
+        self._ep_reward += np.asarray(self.locals["rewards"], dtype=float)
         self._ep_len += 1
-        if bool(self.locals["dones"][0]):
-            self._record_episode(self.locals["infos"][0])
+        for i in np.flatnonzero(self.locals["dones"]):
+            self._record_episode(int(i), self.locals["infos"][i])
         if self._progress is not None:
             recent = self.episodes[-20:]
             desc = ""
@@ -153,6 +156,14 @@ class TrainingMonitor(BaseCallback):
         return time.monotonic() - self.start < self.budget.wall_clock_s
 
     def _on_rollout_end(self) -> None:
+        if self._progress is not None and not self._progress.console.is_terminal:
+            # A log file gets no live bar: print one plain line per update instead.
+            recent = self.episodes[-20:]
+            mean = np.mean([e["episode_reward"] for e in recent]) if recent else float("nan")
+            goals = sum(e["reason"] == "goal" for e in recent)
+            print(f"sb3-ppo {self.num_timesteps} steps {time.monotonic() - self.start:.0f} s "
+                  f"episodes {len(self.episodes)} R(last 20) {mean:+.2f} goals {goals}/{len(recent)}",
+                  flush=True)
         if time.monotonic() - self.last_save >= self.budget.checkpoint_every_s:
             self.save(self)
             self.last_save = time.monotonic()
@@ -168,16 +179,24 @@ def make_training_env(world: str | World, section: str, budget: TrainBudget) -> 
                        failure_penalty=budget.failure_penalty)
 
 
+def _monitored_env(world: str | World, section: str, budget: TrainBudget) -> Any:
+    from stable_baselines3.common.monitor import Monitor
+
+    torch.set_num_threads(1)
+    return Monitor(make_training_env(world, section, budget))
+
+
 def train_ppo(world: str | World, section: str, budget: TrainBudget, out: Path, seed: int = 0,
               progress: bool = True, log_path: Path | None = None) -> Path:
     """Train PPO on `world`/`section` and save the policy to `out` (.pt + .json). Returns `out`."""
     from stable_baselines3 import PPO
-    from stable_baselines3.common.monitor import Monitor
-    from stable_baselines3.common.vec_env import DummyVecEnv, VecTransposeImage
+    from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecTransposeImage
 
     torch.set_num_threads(1)
     spec = PolicySpec(v_range=budget.v_range)
-    env = VecTransposeImage(DummyVecEnv([lambda: Monitor(make_training_env(world, section, budget))]))
+    factories = [partial(_monitored_env, world, section, budget) for _ in range(budget.n_envs)]
+    vec = SubprocVecEnv(factories) if budget.n_envs > 1 else DummyVecEnv(factories)
+    env = VecTransposeImage(vec)
     model = PPO("MultiInputPolicy", env, n_steps=budget.n_steps, batch_size=budget.batch_size,
                 n_epochs=budget.n_epochs, learning_rate=budget.learning_rate, gamma=budget.gamma,
                 gae_lambda=budget.gae_lambda, ent_coef=budget.ent_coef, policy_kwargs=spec.policy_kwargs(),

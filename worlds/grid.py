@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -34,20 +35,20 @@ class Grid:
         return np.meshgrid(xs, ys)
 
     def window(self, x: float, y: float, radius: float) -> tuple[slice, slice, np.ndarray, np.ndarray]:
-        """Row/col slices of the cells within `radius` (box) of (x, y), with their centre coordinates."""
+        """Row/col slices of the cells within `radius` (box) of (x, y), with their centre
+        coordinates as a (rows, 1) column and a (1, cols) row that broadcast together."""
         r = self.resolution
-        c0 = max(int(np.floor((x - radius - self.origin[0]) / r)), 0)
-        c1 = min(int(np.ceil((x + radius - self.origin[0]) / r)) + 1, self.shape[1])
-        r0 = max(int(np.floor((y - radius - self.origin[1]) / r)), 0)
-        r1 = min(int(np.ceil((y + radius - self.origin[1]) / r)) + 1, self.shape[0])
-        xs = self.origin[0] + (np.arange(c0, max(c1, c0)) + 0.5) * r
-        ys = self.origin[1] + (np.arange(r0, max(r1, r0)) + 0.5) * r
-        gx, gy = np.meshgrid(xs, ys)
-        return slice(r0, max(r1, r0)), slice(c0, max(c1, c0)), gx, gy
+        c0 = max(math.floor((x - radius - self.origin[0]) / r), 0)
+        c1 = max(min(math.ceil((x + radius - self.origin[0]) / r) + 1, self.shape[1]), c0)
+        r0 = max(math.floor((y - radius - self.origin[1]) / r), 0)
+        r1 = max(min(math.ceil((y + radius - self.origin[1]) / r) + 1, self.shape[0]), r0)
+        gx = (self.origin[0] + (np.arange(c0, c1) + 0.5) * r)[None, :]
+        gy = (self.origin[1] + (np.arange(r0, r1) + 0.5) * r)[:, None]
+        return slice(r0, r1), slice(c0, c1), gx, gy
 
     def cell(self, x: float, y: float) -> tuple[int, int]:
-        ix = int(np.clip((x - self.origin[0]) / self.resolution, 0, self.shape[1] - 1))
-        iy = int(np.clip((y - self.origin[1]) / self.resolution, 0, self.shape[0] - 1))
+        ix = min(max(int((x - self.origin[0]) / self.resolution), 0), self.shape[1] - 1)
+        iy = min(max(int((y - self.origin[1]) / self.resolution), 0), self.shape[0] - 1)
         return iy, ix
 
     def contains(self, x: float, y: float, margin: float = 0.0) -> bool:
@@ -66,7 +67,7 @@ def footprint(grid: Grid, obstacle: Obstacle, grow: float = 0.0) -> tuple[slice,
     rows, cols, gx, gy = grid.window(obstacle.x, obstacle.y, reach)
     dx, dy = gx - obstacle.x, gy - obstacle.y
     if obstacle.shape == "cylinder":
-        mask = dx * dx + dy * dy <= (obstacle.size[0] + grow) ** 2
+        mask = dx * dx + dy * dy <= (obstacle.size[0] + grow) ** 2  # (rows, cols) by broadcasting
     else:
         c, s = np.cos(obstacle.yaw), np.sin(obstacle.yaw)
         along = c * dx + s * dy

@@ -1,6 +1,6 @@
 """Obstacle placement. Each placement rule of the spec (``placement = ...``) is one function here.
 
-* ``block``: houses in rows along the inside of each non-park street block, set back from the road.
+* ``block``: houses in rows of lots inside each non-park street block, set back from the road.
 * ``block_edge``: walls along block edges, broken by openings.
 * ``roadside``: a slot every ``spacing_m`` along both edges of every street (lamps on the kerb,
   parked cars inside the carriageway), each filled with probability ``density``.
@@ -16,7 +16,7 @@ the start, the goal or a waypoint, so a local planner always has a way around.
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -55,15 +55,16 @@ class Site:
             d.min() >= self.route_spec.waypoint_clearance_m and ends >= self.route_spec.goal_clearance_m
         )
 
-    def try_add(self, group: list[Obstacle]) -> bool:
+    def try_add(self, group: list[Obstacle], gap: float = GAP_BETWEEN_M) -> bool:
         """Add the obstacles (all or none) if they stay inside the map, clear of each other, of
         deep water and of the route's keep-clear circles."""
         for ob in group:
             if not self.grid.contains(ob.x, ob.y, ob.footprint_radius):
                 return False
-            if self.deep[self.grid.cell(ob.x, ob.y)] or not self.clear_of_route(ob):
+            centre = self.grid.cell(ob.x, ob.y)
+            if self.taken[centre] or self.deep[centre] or not self.clear_of_route(ob):
                 return False
-            rows, cols, mask = footprint(self.grid, ob, GAP_BETWEEN_M)
+            rows, cols, mask = footprint(self.grid, ob, max(gap, GAP_BETWEEN_M))
             if np.any(self.taken[rows, cols] & mask):
                 return False
         for ob in group:
@@ -107,32 +108,35 @@ def _make(
 
 
 def place_block(site: Site, rng: np.random.Generator, kind: str, spec: ObstacleSpec) -> None:
+    """Houses in rows of lots inside each non-park block (inset by the setback `offset_m`):
+    rows run along the block's long side, `spacing_m` apart, each lot built with probability
+    `density`."""
     assert site.streets is not None
+    depth = spec.width_m[1]
     for block in site.streets.blocks:
         if block.park:
             continue
-        for start, d, n in block.sides():
-            side = block.width if abs(d[0]) > 0.5 else block.depth
-            setback = rng.uniform(*spec.offset_m)
-            t = setback + rng.uniform(0.0, spec.spacing_m[1])
+        setback = rng.uniform(*spec.offset_m)
+        x0, x1, y0, y1 = block.x0 + setback, block.x1 - setback, block.y0 + setback, block.y1 - setback
+        along_x = (x1 - x0) >= (y1 - y0)
+        long_lo, long_hi, short_lo, short_hi = (x0, x1, y0, y1) if along_x else (y0, y1, x0, x1)
+        rows = int((short_hi - short_lo + spec.spacing_m[0]) // (depth + spec.spacing_m[0]))
+        if rows < 1:
+            continue
+        pitch = (short_hi - short_lo - depth) / max(rows - 1, 1)  # spread rows over the block
+        for r in range(rows):
+            row_mid = short_lo + 0.5 * depth + r * pitch
+            t = long_lo + rng.uniform(0.0, spec.spacing_m[1])
             while True:
-                length = rng.uniform(*spec.length_m)
-                if t + length > side - setback:
+                ob = _make(kind, spec, rng, 0.0, 0.0, 0.0 if along_x else 0.5 * np.pi)
+                length, width = ob.size[0], ob.size[1]
+                if t + length > long_hi:
                     break
-                ob = _make(kind, spec, rng, 0.0, 0.0, 0.0, length)
-                centre = start + d * (t + 0.5 * length) + n * (setback + 0.5 * ob.size[1])
-                ob = Obstacle(
-                    kind,
-                    ob.shape,
-                    float(centre[0]),
-                    float(centre[1]),
-                    float(np.arctan2(d[1], d[0])),
-                    ob.size,
-                    ob.color,
-                    ob.coarse,
-                )
+                mid = t + 0.5 * length
+                across = row_mid + rng.uniform(-0.5, 0.5) * (depth - width)
+                x, y = (mid, across) if along_x else (across, mid)
                 if rng.random() < spec.density:
-                    site.try_add([ob])
+                    site.try_add([replace(ob, x=float(x), y=float(y))])
                 t += length + rng.uniform(*spec.spacing_m)
 
 

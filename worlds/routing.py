@@ -102,7 +102,7 @@ def plan_coarse_path(rng: np.random.Generator, cmap: CoarseMap, route: RouteSpec
     length = 0.0
     near_penalty_m = 8.0
     for _leg in range(40):
-        if length >= 1.8 * route.length_m:
+        if length >= 1.5 * route.length_m:
             break
         # cells near the path so far cost more, so the next leg does not retrace it
         seen = np.zeros(cmap.shape, dtype=bool)
@@ -149,12 +149,15 @@ def waypoints_along(
     i = 0
     total = 0.0
     clear = min(route.coarse_margin_m, 1.5)
+    arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(path, axis=0), axis=1))])
     while True:
         want = rng.uniform(lo, hi)
         chord = np.linalg.norm(path[i + 1 :] - path[i], axis=1)
         if chord.size == 0 or chord.max() < lo:
             raise RouteError("coarse path ran out before the target length")
-        js = np.flatnonzero((chord >= lo) & (chord <= hi)) + i + 1
+        # only points soon along the path: a chord must not skip a loop of the path
+        soon = arc[i + 1 :] - arc[i] <= 2.0 * hi
+        js = np.flatnonzero((chord >= lo) & (chord <= hi) & soon) + i + 1
         if js.size == 0:
             js = np.array([i + 1 + int(np.argmax(chord >= lo))])
         # prefer the one nearest the wanted spacing whose leg is clear; walk back if needed
@@ -213,3 +216,16 @@ def check_route(grid: Grid, free: np.ndarray, waypoints: np.ndarray, route: Rout
         if labels[ca[0] - r0, ca[1] - c0] != labels[cb[0] - r0, cb[1] - c0]:
             return f"no drivable way from waypoint {k} to {k + 1}"
     return None
+
+
+def world_drivable(world, route: RouteSpec) -> np.ndarray:  # noqa: ANN001 (World: avoid an import cycle)
+    """The drivable mask of a finished World (deep water, obstacle footprints and steps), for checks."""
+    from .grid import footprint
+
+    grid = Grid(world.resolution, world.origin, world.shape)
+    deep_ids = [i for i, c in enumerate(world.classes) if c.deep_water]
+    hard = np.isin(world.terrain, deep_ids)
+    for ob in world.obstacles:
+        rows, cols, mask = footprint(grid, ob)
+        hard[rows, cols] |= mask
+    return drivable(grid, hard, world.heights.astype(np.float64), route)

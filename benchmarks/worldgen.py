@@ -16,12 +16,11 @@ import json
 import time
 
 import numpy as np
-from scipy.sparse import coo_matrix
-from scipy.sparse.csgraph import dijkstra
-
 from rider_bench.worlds.generate import generate, load_spec, obstacle_counts
 from rider_bench.worlds.routing import world_drivable
 from rider_bench.worlds.world import World
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import dijkstra
 
 
 def _segment_distance(points: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -34,7 +33,9 @@ def thin_near_route(world: World, within: float = 3.0) -> int:
     pts = np.array([[o.x, o.y] for o in world.obstacles if o.shape == "cylinder" and o.size[0] < 0.35])
     if pts.size == 0:
         return 0
-    d = np.min([_segment_distance(pts, a, b) for a, b in zip(world.route[:-1], world.route[1:], strict=True)], axis=0)
+    d = np.min(
+        [_segment_distance(pts, a, b) for a, b in zip(world.route[:-1], world.route[1:], strict=True)], axis=0
+    )
     return int(np.sum(d <= within))
 
 
@@ -71,7 +72,9 @@ def shortest_drivable(world: World, free: np.ndarray, pad_m: float = 25.0) -> fl
             rows.append(idx[ys, xs][ok])
             cols.append(idx[ys2, xs2][ok])
             vals.append(np.full(int(ok.sum()), res * np.hypot(dx, dy)))
-        g = coo_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(h * w,) * 2)
+        g = coo_matrix(
+            (np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(h * w,) * 2
+        )
         d = dijkstra(g.tocsr(), directed=False, indices=idx[ra - r0, ca - c0])
         total += float(d[idx[rb - r0, cb - c0]])
     return total

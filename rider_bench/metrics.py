@@ -176,7 +176,8 @@ def _select_route_length(sel: pd.DataFrame, route_length: float | None, notes: l
 
 
 def _select_latest_config(sel: pd.DataFrame, notes: list[str]) -> pd.DataFrame:
-    identity = [c for c in ("config_hash", "checkpoint_sha") if c in sel.columns]
+    # world_hash: only where the store records one (a regenerated world must not mix with the old).
+    identity = [c for c in ("config_hash", "checkpoint_sha", "world_hash") if c in sel.columns]
     if sel.empty or not identity:
         return sel
     kept = []
@@ -192,7 +193,7 @@ def _select_latest_config(sel: pd.DataFrame, notes: list[str]) -> pd.DataFrame:
         for col, value in zip(identity, latest, strict=True):
             mask &= trials[col].fillna("").to_numpy() == value
         notes.append(
-            f"{planner}: {int((~mask).sum())} trials from an older config or checkpoint set aside"
+            f"{planner}: {int((~mask).sum())} trials from an older config, checkpoint or world set aside"
         )
         kept.append(trials[mask])
     return pd.concat(kept) if kept else sel

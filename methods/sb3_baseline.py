@@ -97,8 +97,8 @@ class TrainBudget:
 BUDGETS: dict[str, TrainBudget] = {
     "quick": TrainBudget(total_timesteps=64, wall_clock_s=120.0, n_steps=32, batch_size=32, n_epochs=1,
                          segment_length=30.0, checkpoint_every_s=1e9),
-    # About 0.1 s per env step on the shared 2-core sandbox: 50 min gives some 30-50k steps.
-    "full": TrainBudget(total_timesteps=300_000, wall_clock_s=50 * 60.0, n_envs=2),
+    # 0.1-0.2 s per env step on the shared 2-core sandbox: an hour gives some 20-40k steps.
+    "full": TrainBudget(total_timesteps=300_000, wall_clock_s=60 * 60.0, n_envs=2),
 }
 
 

@@ -30,9 +30,9 @@ from contextlib import contextmanager
 from dataclasses import asdict, dataclass, field
 from datetime import UTC, datetime
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
-import pandas as pd
 
 import rider_bench
 from rider_bench.errors import UserError
@@ -47,6 +47,9 @@ from rider_bench.registry import (
 from rider_bench.store import DEFAULT_DB, Store, TrialKey, TrialProvenance
 from rider_bench.trial import FAILURE, EpisodeConfig, TrialResult
 from rider_bench.worlds.world import World
+
+if TYPE_CHECKING:  # pandas only in the parent, so that spawned workers start fast
+    import pandas as pd
 
 EXECUTORS = ("local", "ray", "inline")
 SECTIONS = ("train", "eval")
@@ -636,6 +639,7 @@ class _ProgressView:
 
 def summary_table(summary: RunSummary):
     """A rich Table of the run: per planner, trials, outcomes and DT/TT over successes."""
+    import pandas as pd
     from rich.table import Table
 
     title = (f"{summary.world} / {summary.section}: {summary.ran} run, {summary.skipped} already stored "

@@ -13,12 +13,15 @@ import sqlite3
 from collections.abc import Iterable
 from dataclasses import astuple, dataclass, fields
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
-import pandas as pd
 
 from rider_bench.errors import UserError
 from rider_bench.trial import TrialResult
+
+if TYPE_CHECKING:  # pandas is imported when rows are read, so trial workers start fast
+    import pandas as pd
 
 DEFAULT_DB = Path("results/rider_bench.sqlite")
 SCHEMA_VERSION = 1
@@ -216,6 +219,8 @@ class Store:
         planners: Iterable[str] | None = None,
     ) -> pd.DataFrame:
         """One row per stored trial (columns: ALL_COLUMNS), ordered by world, planner, trial index."""
+        import pandas as pd
+
         where, params = [], []
         if world is not None:
             where.append("world = ?")

@@ -1,0 +1,148 @@
+"""Issue 9: faulty planners, dying workers, hung planners and a SIGKILLed run never lose or corrupt results.
+
+Real short trials on a 6 m flat route; the faulty planners fail on their first act().
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import sqlite3
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+from faulty_planners import CRASH_MARKER_ENV
+from rider_bench.worlds.testing import flat_world
+
+from rider_bench.runner import run_trials
+from rider_bench.store import Store
+from rider_bench.trial import EpisodeConfig
+
+CONFIG = EpisodeConfig(obs_hz=5.0, control_hz=15.0, act_timeout_s=0.5)
+FAULTY = ["RaiseInReset", "RaiseInAct", "NaNAction", "InfAction", "HugeAction", "HangInAct", "ExitInAct",
+          "CrashOnce"]
+TESTS_DIR = Path(__file__).parent
+
+
+@pytest.fixture(scope="module")
+def world():
+    return flat_world(route_length=6.0)
+
+
+@pytest.fixture(scope="module")
+def faulty_run(world, tmp_path_factory):
+    """One run: pursuit between every kind of faulty planner, two workers."""
+    folder = tmp_path_factory.mktemp("faulty")
+    os.environ[CRASH_MARKER_ENV] = str(folder / "crashed-once")  # inherited by the spawned workers
+    planners = ["pursuit"] + [f"faulty_planners:{name}" for name in FAULTY]
+    summary = run_trials(world, planners, trials=1, config=CONFIG, db=folder / "r.sqlite", workers=2,
+                         progress=False)
+    by_class = {k.planner.split(":")[-1]: r for k, r in summary.results}
+    yield summary, by_class, folder / "r.sqlite"
+    os.environ.pop(CRASH_MARKER_ENV, None)
+
+
+def test_every_trial_of_the_run_is_stored_once(faulty_run):
+    summary, by_class, db = faulty_run
+    assert not summary.errors
+    assert summary.ran == len(FAULTY) + 1
+    with Store(db) as store:
+        df = store.trials()
+        assert store.integrity_check() == "ok"
+    assert len(df) == len(FAULTY) + 1 and df.planner.is_unique
+
+
+def test_the_good_planner_is_unaffected_by_its_neighbours(faulty_run):
+    assert faulty_run[1]["pursuit"].reason == "goal"
+
+
+@pytest.mark.parametrize("name, reason, message", [
+    ("RaiseInReset", "planner_error", "boom in reset"),
+    ("RaiseInAct", "planner_error", "boom in act"),
+    ("NaNAction", "planner_error", "non-finite"),
+    ("InfAction", "planner_error", "non-finite"),
+    ("HangInAct", "planner_timeout", "act()"),
+    ("ExitInAct", "worker_crash", "died twice"),
+])
+def test_a_faulty_planner_ends_only_its_own_trial(faulty_run, name, reason, message):
+    result = faulty_run[1][name]
+    assert result.reason == reason
+    assert message in (result.error or "")
+
+
+def test_out_of_range_actions_are_clamped_and_counted_not_failed(faulty_run):
+    result = faulty_run[1]["HugeAction"]
+    assert result.n_clamped > 0
+    assert result.reason == "goal"
+
+
+def test_a_worker_killed_once_is_retried_and_the_retry_counts(faulty_run):
+    result = faulty_run[1]["CrashOnce"]  # SIGKILLed its first worker, drove normally on the retry
+    assert (faulty_run[2].parent / "crashed-once").exists()
+    assert result.reason == "goal"
+
+
+def test_a_hang_that_ignores_alarms_is_ended_by_the_parent(world, tmp_path):
+    config = EpisodeConfig(obs_hz=5.0, control_hz=15.0, act_timeout_s=0.5, trial_timeout_s=1.0)
+    summary = run_trials(world, ["faulty_planners:HangIgnoringAlarm"], trials=1, config=config,
+                         db=tmp_path / "r.sqlite", progress=False)
+    [(_, result)] = summary.results
+    assert result.reason == "planner_timeout" and "worker killed" in result.error
+
+
+def _count(db: Path) -> int:
+    try:
+        with sqlite3.connect(db, timeout=5) as conn:
+            return int(conn.execute("SELECT COUNT(*) FROM trials").fetchone()[0])
+    except sqlite3.OperationalError:  # not created yet
+        return 0
+
+
+def test_sigkill_mid_run_then_the_same_run_resumes(world, tmp_path):
+    db = tmp_path / "r.sqlite"
+    trials = 4
+    script = (
+        f"import sys; sys.path.insert(0, {str(TESTS_DIR)!r})\n"
+        "from rider_bench.runner import run_trials\n"
+        "from rider_bench.trial import EpisodeConfig\n"
+        "from rider_bench.worlds.testing import flat_world\n"
+        f"run_trials(flat_world(route_length=6.0), ['pursuit'], trials={trials}, db={str(db)!r}, workers=1,\n"
+        "           config=EpisodeConfig(obs_hz=5.0, control_hz=15.0, act_timeout_s=0.5), progress=False)\n"
+    )
+    proc = subprocess.Popen([sys.executable, "-c", script], start_new_session=True)
+    try:
+        deadline = time.monotonic() + 120
+        while _count(db) < 1 and proc.poll() is None and time.monotonic() < deadline:
+            time.sleep(0.2)
+        assert proc.poll() is None, "the run ended before it could be killed"
+        os.kill(proc.pid, signal.SIGKILL)  # the parent, mid-run
+        proc.wait(timeout=10)
+    finally:
+        try:
+            os.killpg(proc.pid, signal.SIGKILL)  # the orphaned worker of the killed run
+        except ProcessLookupError:
+            pass
+    kept = _count(db)
+    assert 1 <= kept < trials
+    with sqlite3.connect(db) as conn:
+        assert conn.execute("PRAGMA integrity_check").fetchone()[0] == "ok"
+
+    resumed = run_trials(world, ["pursuit"], trials=trials, config=CONFIG, db=db, executor="inline",
+                         progress=False)
+    assert (resumed.skipped, resumed.ran) == (kept, trials - kept)
+    with Store(db) as store:
+        df = store.trials()
+        assert store.integrity_check() == "ok"
+    assert sorted(df.trial_index) == list(range(trials))  # every trial exactly once
+    assert set(df.reason) == {"goal"}
+
+    # The one-worker pool (killed run) and the in-process executor agree on trial 0.
+    fresh = run_trials(world, ["pursuit"], trials=1, config=CONFIG, db=tmp_path / "fresh.sqlite",
+                       executor="inline", progress=False)
+    [(_, again)] = fresh.results
+    row = df[df.trial_index == 0].iloc[0]
+    assert (row.reason, row.distance, row.time) == (again.reason, pytest.approx(again.distance, abs=1e-9),
+                                                    pytest.approx(again.time, abs=1e-9))

@@ -139,6 +139,20 @@ def test_route_segments_cover_the_requested_length():
         assert part.route_length >= min(20.0, world.route_length) - 1e-6 or seg.last == len(world.route) - 1
 
 
+def test_random_stretches_start_along_the_route_in_one_scene():
+    env = RiderNavEnv(world=flat_world(route_length=40.0), section="eval", segment_length=10.0)
+    starts = set()
+    for seed in range(6):
+        _, info = env.reset(seed=seed)
+        task = env.task
+        starts.add(round(float(task.waypoints[0][0])))
+        assert abs(task.start_pose[0] - task.waypoints[0][0]) <= 0.5 + 1e-9  # start jitter only
+        assert info["route_length"] == pytest.approx(10.0)
+        assert info["route_remaining"] == pytest.approx(10.0, abs=1.0)
+    assert len(starts) >= 2 and starts <= {0, 10, 20, 30}
+    env.close()
+
+
 @pytest.fixture(scope="module")
 def quick_checkpoint(tmp_path_factory) -> Path:
     out = tmp_path_factory.mktemp("sb3") / "sb3_ppo.pt"

@@ -193,6 +193,11 @@ def plot_obs_rate(summary: pd.DataFrame, out: Path, title: str = "") -> Path:
             yerr = rows[err].to_numpy(float) if err else None
             ax.bar(x + (j - (len(settings) - 1) / 2) * width, rows[column].to_numpy(float), width,
                    yerr=yerr, capsize=3, label=f"obs {obs_hz:g} / control {control_hz:g} Hz")
+        if column == "fr":
+            ax.set_ylim(0.0, 1.05)
+        if not np.isfinite(summary[column].to_numpy(float)).any():
+            ax.text(0.5, 0.5, "no successful runs" if column == "tt_mean" else "no data", ha="center",
+                    va="center", transform=ax.transAxes)
         if column == "realtime_hz":
             ax.set_yscale("log")
             for _, control_hz in settings:

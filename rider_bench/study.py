@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from rider_bench.metrics import select_protocol, summarize
+from rider_bench.metrics import failure_breakdown, select_protocol, summarize
 from rider_bench.paper_values import display_name, planner_sort_key
 from rider_bench.tables import Table, format_mean_std, safe_stem, write_table_files
 from rider_bench.trial import EpisodeConfig
@@ -76,7 +76,7 @@ def build_obs_rate_table(
     ns = sorted(set(summary["n"].astype(int))) if not summary.empty else []
     fr_header = f"FR (/{ns[0]})" if len(ns) == 1 else "FR"
     columns = ["Method", "obs / control Hz", fr_header, "DT (m)", "TT (s)", "control Hz (sim)",
-               "act ms frame / none", "real-time Hz", "keeps up"]
+               "act ms frame / none", "real-time Hz", "keeps up", "failures by reason"]
     rows, numbers = [], []
     for _, row in summary.iterrows():
         n, k, s = int(row["n"]), int(row["failures"]), int(row["successes"])
@@ -90,6 +90,7 @@ def build_obs_rate_table(
             f"{row['achieved_control_hz']:.1f}",
             f"{_format_ms(row['act_ms_frame_p50'])} / {_format_ms(row['act_ms_none_p50'])}",
             "-" if not np.isfinite(realtime) else f"{realtime:.0f}", keeps_up,
+            ", ".join(f"{reason} {count}" for reason, count in failure_breakdown(row).items()) or "-",
         ])
         record = {"world": world, "section": section, "method": display_name(row["planner"])}
         record.update({c: row[c] for c in NUMBER_COLUMNS})

@@ -39,6 +39,7 @@ def test_real_time_rate_decides_whether_a_planner_keeps_up():
     assert rows[("RIDER", "8 / 45")]["control Hz (sim)"] == "45.0"
     assert rows[("RIDER", "15 / 15")]["FR (/3)"] == "1"
     assert rows[("RIDER", "15 / 15")]["DT (m)"] == "101.50 (±0.71)"
+    assert rows[("RIDER", "8 / 45")]["failures by reason"] == "stuck 1"
 
 
 def test_csv_numbers(tmp_path):

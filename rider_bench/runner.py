@@ -525,7 +525,9 @@ def run_trials(
         raise UserError("no planners given")
     if len(set(planners)) != len(planners):
         raise UserError(f"a planner is named twice in {','.join(planners)}")
-    store = Store(db)  # a bad --db fails before the slow steps
+    for name in planners:
+        resolve(name)  # unknown names fail before the slow steps
+    store = Store(db)  # so does a bad --db
     try:
         the_world = _load_world(world, section, route_length)
         identities = [_identify(name, checkpoint) for name in planners]

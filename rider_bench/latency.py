@@ -26,8 +26,12 @@ class LatencyResult:
     ms_frame_p95: float
     ms_none_p50: float
     ms_none_p95: float
-    hz_frame: float  # 1000 / mean ms of act(obs)
-    hz_none: float  # 1000 / mean ms of act(None)
+    hz_frame: float  # 1000 / mean wall ms of act(obs)
+    hz_none: float  # 1000 / mean wall ms of act(None)
+    cpu_ms_frame_p50: float = float("nan")  # process CPU time: robust on a shared machine
+    cpu_ms_none_p50: float = float("nan")
+    hz_frame_cpu: float = float("nan")  # 1000 / mean CPU ms of act(obs)
+    hz_none_cpu: float = float("nan")
     error: str | None = None
 
     def to_dict(self) -> dict:
@@ -68,21 +72,21 @@ def measure_planner(name: str, task: Task, frames: list[Observation], none_per_f
     torch.set_num_threads(1)
     frame_ms: list[float] = []
     none_ms: list[float] = []
+    frame_cpu: list[float] = []
+    none_cpu: list[float] = []
     error = None
     try:
         planner = load_planner(name)
         # Between frames the planner acts on its own, as at control = (none_per_frame + 1) x obs rate.
         planner.reset(replace(task, control_hz=task.obs_hz * (none_per_frame + 1)), seed)
         for i, frame in enumerate(frames):
-            t = time.perf_counter()
-            planner.act(frame)
-            if i >= warmup:
-                frame_ms.append((time.perf_counter() - t) * 1000.0)
-            for _ in range(none_per_frame):
-                t = time.perf_counter()
-                planner.act(None)
+            for obs in [frame] + [None] * none_per_frame:
+                t, c = time.perf_counter(), time.process_time()
+                planner.act(obs)
+                wall, cpu = (time.perf_counter() - t) * 1000.0, (time.process_time() - c) * 1000.0
                 if i >= warmup:
-                    none_ms.append((time.perf_counter() - t) * 1000.0)
+                    (frame_ms if obs is not None else none_ms).append(wall)
+                    (frame_cpu if obs is not None else none_cpu).append(cpu)
     except PlannerLoadError as exc:
         error = str(exc)
     except Exception as exc:  # a planner must not crash the measurement of the others
@@ -92,10 +96,14 @@ def measure_planner(name: str, task: Task, frames: list[Observation], none_per_f
         return float(np.percentile(values, q)) if values else float("nan")
 
     def hz(values: list[float]) -> float:
-        return 1000.0 / float(np.mean(values)) if values else float("nan")
+        if not values:
+            return float("nan")
+        mean = float(np.mean(values))
+        return 1000.0 / mean if mean > 0 else float("inf")  # faster than the clock resolves
 
     return LatencyResult(name, len(frame_ms), len(none_ms), pct(frame_ms, 50), pct(frame_ms, 95),
-                         pct(none_ms, 50), pct(none_ms, 95), hz(frame_ms), hz(none_ms), error)
+                         pct(none_ms, 50), pct(none_ms, 95), hz(frame_ms), hz(none_ms),
+                         pct(frame_cpu, 50), pct(none_cpu, 50), hz(frame_cpu), hz(none_cpu), error)
 
 
 def measure_latency(planners: list[str], world: str = "urban", section: str = "eval", n_frames: int = 40,
@@ -108,11 +116,12 @@ def measure_latency(planners: list[str], world: str = "urban", section: str = "e
 def latency_table(results: list[LatencyResult]):
     from rich.table import Table
 
-    table = Table(title="act() latency, one thread (ms; Hz = 1000 / mean ms)")
-    for column in ("planner", "frames", "act(obs) p50", "p95", "Hz", "act(None) p50", "p95", "Hz", "note"):
+    table = Table(title="act() latency, one thread: ms per call (wall p50 / p95, CPU p50); Hz from mean CPU")
+    for column in ("planner", "n", "obs wall", "obs p95", "obs cpu", "obs Hz", "none wall", "none cpu",
+                   "none Hz", "note"):
         table.add_column(column, justify="left" if column in ("planner", "note") else "right")
     for r in results:
         table.add_row(r.planner, str(r.frames), f"{r.ms_frame_p50:.2f}", f"{r.ms_frame_p95:.2f}",
-                      f"{r.hz_frame:.0f}", f"{r.ms_none_p50:.3f}", f"{r.ms_none_p95:.3f}", f"{r.hz_none:.0f}",
-                      r.error or "")
+                      f"{r.cpu_ms_frame_p50:.2f}", f"{r.hz_frame_cpu:.0f}", f"{r.ms_none_p50:.3f}",
+                      f"{r.cpu_ms_none_p50:.3f}", f"{r.hz_none_cpu:.0f}", r.error or "")
     return table

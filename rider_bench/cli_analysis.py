@@ -8,11 +8,14 @@ from __future__ import annotations
 
 import sys
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-import pandas as pd
 import typer
 
 from rider_bench.errors import UserError
+
+if TYPE_CHECKING:  # pandas loads only when a command runs, so `rider-bench --help` stays quick
+    import pandas as pd
 
 DEFAULT_TABLES = Path("results/tables")
 DEFAULT_FIGURES = Path("results/figures")
@@ -34,6 +37,8 @@ def _default_db() -> Path:
 
 def _read_trials(db: Path, section: str, allow_missing: bool = False) -> pd.DataFrame:
     """Every stored trial of one section; an empty frame where the DB is missing and that is fine."""
+    import pandas as pd
+
     from rider_bench.store import ALL_COLUMNS, Store
 
     if not db.is_file():

@@ -13,7 +13,6 @@ import numpy as np
 from scipy import stats as sps
 
 CONFIDENCE = 0.95
-MIN_TRIALS_FOR_INTERVALS = 10  # below this the tables print the paper's form only
 BOOTSTRAP_RESAMPLES = 9999
 
 

@@ -29,13 +29,10 @@ from rider_bench.paper_values import (
     display_name,
     planner_sort_key,
 )
-from rider_bench.stats import (
-    BOOTSTRAP_RESAMPLES,
-    MIN_TRIALS_FOR_INTERVALS,
-    bootstrap_mean_interval,
-    fisher_failures_p,
-    wilson_interval,
-)
+
+# scipy.stats (behind rider_bench.stats) takes a second or more to import: load it only when a
+# table has intervals or a Fisher column.
+MIN_TRIALS_FOR_INTERVALS = 10  # below this a table prints the paper's form only
 
 DAGGER = "†"
 FORMATS = ("rich", "md", "latex", "csv")
@@ -186,6 +183,8 @@ def build_table(
                 row.append("ref")
             else:
                 ref = measured[compare]
+                from rider_bench.stats import fisher_failures_p
+
                 p = fisher_failures_p(int(m["failures"]), int(m["n"]), int(ref["failures"]), int(ref["n"]))
                 record["fisher_p"] = p
                 row.append(format_p(p))
@@ -196,6 +195,8 @@ def build_table(
     if any_dagger:
         notes.append(f"{DAGGER} the mean rests on one successful run (no std; the paper prints ±0.00).")
     if intervals:
+        from rider_bench.stats import BOOTSTRAP_RESAMPLES
+
         notes.append(
             f"95% intervals for planners with N >= {MIN_TRIALS_FOR_INTERVALS}: Wilson on the failure rate; "
             f"BCa bootstrap on mean DT and TT ({BOOTSTRAP_RESAMPLES} resamples, seed {seed})."
@@ -226,6 +227,8 @@ def _interval_cells(
 ) -> list[str]:
     if m is None or int(m["n"]) < MIN_TRIALS_FOR_INTERVALS:
         return ["", "", ""]
+    from rider_bench.stats import bootstrap_mean_interval, wilson_interval
+
     fr_ci = wilson_interval(int(m["failures"]), int(m["n"]))
     mine = trials[trials["planner"] == planner]
     ok = mine[~is_failure(mine)]

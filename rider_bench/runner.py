@@ -174,11 +174,11 @@ class _DeadlinePassed(BaseException):
 class _Deadline:
     """Wraps a planner: each reset()/act() call gets a wall-clock limit enforced with SIGALRM."""
 
-    def __init__(self, planner: object, act_limit_s: float) -> None:
+    def __init__(self, planner: object, act_limit_s: float, trial_limit_s: float) -> None:
         self._planner = planner
         self._act_limit = act_limit_s
-        # A reset may plan or load weights: give it more room, the parent's trial limit backs it up.
-        self._reset_limit = max(30.0, 10.0 * act_limit_s)
+        # A reset may plan a route or load weights: it gets more room, within the trial's limit.
+        self._reset_limit = min(trial_limit_s, max(120.0, 10.0 * act_limit_s))
         self._usable = hasattr(signal, "setitimer") and threading.current_thread() is threading.main_thread()
 
     def __getattr__(self, name: str):
@@ -238,7 +238,7 @@ def execute_trial(spec: TrialSpec, world: World) -> TrialOutcome:
     else:
         if "torch" in sys.modules:  # one thread per worker: workers share the cores
             sys.modules["torch"].set_num_threads(1)
-        guarded = _Deadline(planner, spec.config.act_timeout_s)
+        guarded = _Deadline(planner, spec.config.act_timeout_s, spec.config.trial_timeout_s)
         try:
             result = run_trial(world, guarded, spec.config, spec.key.seed)
         except _DeadlinePassed as exc:

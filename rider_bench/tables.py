@@ -214,7 +214,12 @@ def build_table(
     breakdown_columns, breakdown_rows = _breakdown(summary)
     number = TABLE_NUMBERS.get(world)
     caption = TABLE_CAPTIONS.get(world, f"World {world}")
-    title = f"Table {number}: {caption} ({world}, {section})" if number else f"{caption} ({section})"
+    where = [world, section] if number else [section]
+    if not selection.trials.empty and "route_length" in selection.trials:
+        where.append(f"route {selection.trials['route_length'].astype(float).max():.0f} m")
+    if (obs_hz, control_hz) != (15.0, 15.0):
+        where.append(f"obs {obs_hz:g} / control {control_hz:g} Hz")
+    title = f"Table {number}: {caption} ({', '.join(where)})" if number else f"{caption} ({', '.join(where)})"
     return Table(world, title, columns, rows, breakdown_columns, breakdown_rows, notes, pd.DataFrame(numbers))
 
 

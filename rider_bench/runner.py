@@ -251,6 +251,7 @@ def execute_trial(spec: TrialSpec, world: World) -> TrialOutcome:
 def _worker_main(conn, world: World) -> None:
     """A local pool worker: receive specs, send ("started", key), then ("done", outcome)."""
     os.environ.setdefault("OMP_NUM_THREADS", "1")
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the parent's to handle; it stops us
     while True:
         try:
             spec = conn.recv()

@@ -27,13 +27,16 @@ class ExpertConfig:
     path: ExpertPathConfig = ExpertPathConfig()
     cruise_fraction: float = 0.85  # of the task's max speed, on the best terrain
     min_speed: float = 0.3  # m/s while following the path
-    lateral_accel: float = 1.2  # m/s^2 allowed in turns (sets the curvature speed limit)
+    lateral_accel: float = 0.5  # m/s^2 allowed in turns (sets the curvature speed limit)
     tight_clearance: float = 1.0  # metres; slower than this close to an obstacle
     tight_speed: float = 1.0  # m/s when the clearance is tight
-    preview: float = 4.0  # metres of path ahead whose slowest limit sets the speed
+    preview: float = 5.0  # metres of path ahead whose slowest limit sets the speed
     turn_in_place_angle: float = 1.1  # rad; a target further round than this: rotate first
     replan_distance: float = 3.0  # metres off the path that trigger a new A* plan
     goal_slowdown: float = 4.0  # metres before the goal over which it slows down
+    heading_gain: float = 1.5  # rad/s of yaw rate per rad of bearing to the lookahead point (at least)
+    turn_speed_floor: float = 0.4  # m/s allowed at |omega| >= 1 rad/s
+    turn_speed_span: float = 2.0  # m/s more allowed as |omega| falls to 0 (quadratically)
     stuck_seconds: float = 2.5  # commanded forward but not moving for this long: back off
     backoff_seconds: float = 1.0
 
@@ -97,7 +100,7 @@ class ExpertPlanner:
             self._pose = np.array([obs.state.position[0], obs.state.position[1], obs.state.orientation[2]],
                                   dtype=float)
             self._clock = float(obs.time)
-            self._watch_stuck(float(obs.state.linear_velocity[0]))
+            self._watch_stuck()
         self._last = self._control(task)
         return self._last
 
@@ -107,7 +110,7 @@ class ExpertPlanner:
         self._pose = np.asarray(task.start_pose, dtype=float).copy()
         self._clock = 0.0
         self._last = Action(0.0, 0.0)
-        self._stuck_since: float | None = None
+        self._motion_mark = (0.0, *self._pose)
         self._backoff_until = -1.0
         self._plan_from(self._pose[:2], np.asarray(task.waypoints, dtype=float))
 
@@ -150,15 +153,16 @@ class ExpertPlanner:
             limit = np.minimum(limit, np.sqrt(cfg.lateral_accel / np.maximum(kappa, 1e-6)))
         return np.maximum(limit, cfg.min_speed)
 
-    def _watch_stuck(self, measured_v: float) -> None:
-        if self._last.v > 0.4 and measured_v < 0.05:
-            if self._stuck_since is None:
-                self._stuck_since = self._clock
-            elif self._clock - self._stuck_since > self.cfg.stuck_seconds:
-                self._backoff_until = self._clock + self.cfg.backoff_seconds
-                self._stuck_since = None
-        else:
-            self._stuck_since = None
+    def _watch_stuck(self) -> None:
+        """No real motion (0.3 m or 0.25 rad) for `stuck_seconds`: reverse a little, then go on."""
+        t0, x0, y0, yaw0 = self._motion_mark
+        moved = float(np.hypot(self._pose[0] - x0, self._pose[1] - y0))
+        turned = abs(float((self._pose[2] - yaw0 + np.pi) % (2 * np.pi) - np.pi))
+        if moved > 0.3 or turned > 0.25 or self._clock < self._backoff_until:
+            self._motion_mark = (self._clock, *self._pose)
+        elif self._clock - t0 > self.cfg.stuck_seconds:
+            self._backoff_until = self._clock + self.cfg.backoff_seconds
+            self._motion_mark = (self._backoff_until, *self._pose)
 
     def _project(self, p: np.ndarray) -> tuple[int, float]:
         """Nearest path point, searching a window ahead of the last one (routes may loop)."""
@@ -196,9 +200,16 @@ class ExpertPlanner:
         # Accelerate smoothly (the real drive does not jump either): at most +1.5 m/s per second.
         v = min(v, abs(self._last.v) + 1.5 * task.control_dt + 0.1)
         if abs(alpha) > cfg.turn_in_place_angle:
-            return Action(0.15, float(np.sign(alpha) * task.max_omega * 0.8))
-        v = max(v * max(np.cos(alpha), 0.3), cfg.min_speed)
-        omega = float(np.clip(2.0 * v * np.sin(alpha) / dist, -task.max_omega, task.max_omega))
+            return Action(0.15, float(np.sign(alpha) * task.max_omega * 0.6))
+        # Heading control towards the lookahead point (pure pursuit's arc, with a floor on the gain
+        # so slow turns still turn), then a speed the skid-steer base can turn at: it meets a yaw-rate
+        # command only when the forward speed is low enough, so the speed falls as |omega| grows.
+        curvature = 2.0 * np.sin(alpha) / dist
+        omega = float(np.clip(max(abs(v * curvature), cfg.heading_gain * abs(alpha)) * np.sign(alpha),
+                              -task.max_omega, task.max_omega))
+        turn = min(abs(omega), 1.0)
+        v = min(v * max(np.cos(alpha), 0.3), cfg.turn_speed_floor + cfg.turn_speed_span * (1.0 - turn) ** 2)
+        v = max(v, cfg.min_speed)
         return Action(float(min(v, task.max_speed)), omega)
 
 

@@ -31,6 +31,8 @@ class ExpertPathConfig:
     comfort: float = 1.5  # clearance under which the proximity penalty starts, metres
     proximity_cost: float = 3.0  # extra cost per metre at zero clearance (linear to 0 at `comfort`)
     max_slope: float = 0.45  # rise over run the robot may drive up (about 24 degrees)
+    step_slope: float = 0.12  # rise over run of a curb or step edge: costly (it scrapes the base)
+    step_cost: float = 6.0  # extra cost per metre over such an edge
     search_margin: float = 12.0  # metres around a segment's bounding box that A* may explore
 
 
@@ -99,7 +101,7 @@ class PlanningGrid:
 
         blocked = (clearance < cfg.half_width + cfg.margin) | (speed <= 0.0) | (slope > cfg.max_slope)
         prox = cfg.proximity_cost * np.clip(1.0 - (clearance - cfg.half_width) / cfg.comfort, 0.0, 1.0)
-        cost = 1.0 / np.maximum(speed, 0.05) + prox + 2.0 * slope
+        cost = 1.0 / np.maximum(speed, 0.05) + prox + 2.0 * slope + cfg.step_cost * (slope > cfg.step_slope)
         cost[blocked] = np.inf
         return PlanningGrid(origin=(x0, y0), resolution=res, cost=cost, clearance=clearance, speed=speed)
 

@@ -29,7 +29,7 @@ class TRALFitConfig:
 
 
 # How much demonstration each budget records: (episodes, route length in metres or None for the whole).
-BUDGETS: dict[str, tuple[int, float | None]] = {"quick": (1, 12.0), "full": (4, None)}
+BUDGETS: dict[str, tuple[int, float | None]] = {"quick": (1, 10.0), "full": (4, None)}
 
 
 def budget_plan(budget: str) -> tuple[int, float | None]:
@@ -115,7 +115,8 @@ def train(world: str = "urban", section: str = "train", budget: str = "full", ou
 
     episodes, route_length = budget_plan(budget)
     out = Path(out) if out is not None else DEFAULT_CHECKPOINT
-    demos_path = out.with_name(out.stem + "_demos.npz") if budget == "quick" else None
+    # Quick runs keep their demos beside the checkpoint (shared by TRAL and ECGM, never the real ones).
+    demos_path = out.parent / f"{Path(world).stem}_{section}_quick_demos.npz" if budget == "quick" else None
     demos = record_demos(world=world, episodes=episodes, out=demos_path, seed=seed, section=section,
                          progress=progress, route_length=route_length)
     with np.load(demos, allow_pickle=False) as d:

@@ -122,3 +122,44 @@ def test_offset_feature_names_extend_the_frame_features():
     assert x.shape == (N_FEATURES,)
     assert x[FEATURE_NAMES.index("slip_ratio_v_1s")] == pytest.approx(0.5)
     assert x[FEATURE_NAMES.index("ground_mean_r")] > x[FEATURE_NAMES.index("ground_mean_b")]  # brown mud
+
+
+@pytest.fixture(scope="module")
+def quick_checkpoints(tmp_path_factory):
+    """One tiny real training run of each (10 m of urban train demos, one ECGM rollout round)."""
+    from rider_bench.methods import ecgm, tral
+
+    out = tmp_path_factory.mktemp("lfd")
+    tral_path = tral.train(world="urban", section="train", budget="quick", out=out / "tral.npz",
+                           progress=False)
+    ecgm_path = ecgm.train(world="urban", section="train", budget="quick", out=out / "ecgm.npz",
+                           progress=False)
+    return out, tral_path, ecgm_path
+
+
+@pytest.mark.slow
+def test_quick_training_gives_checkpoints_that_complete_a_short_trial(quick_checkpoints):
+    from rider_bench.worlds.testing import flat_world
+
+    from rider_bench.sim.episode import run_trial
+    from rider_bench.trial import REASONS, EpisodeConfig
+
+    out, tral_path, ecgm_path = quick_checkpoints
+    with np.load(out / "urban_train_quick_demos.npz", allow_pickle=False) as demos:
+        assert demos["features"].shape[1] == N_FEATURES
+        assert len(demos["features"]) == len(demos["actions"]) > 50
+        assert tuple(demos["feature_names"]) == FEATURE_NAMES
+        assert np.all(np.isfinite(demos["features"]))
+        assert demos["actions"][:, 0].max() > 0.5  # the expert drove
+
+    world = flat_world(route_length=6.0)
+    config = EpisodeConfig(max_time=20.0)
+    for planner in (TRALPlanner(checkpoint=tral_path), ECGMPlanner(checkpoint=ecgm_path)):
+        assert planner.checkpoint_path() == (tral_path if planner.name == "tral" else ecgm_path)
+        result = run_trial(world, planner, config, seed=0)
+        assert result.reason in REASONS
+        assert result.reason not in ("planner_error", "planner_timeout"), result.error
+        assert result.n_frames > 10
+    ecgm_planner = ECGMPlanner(checkpoint=ecgm_path)
+    assert ecgm_planner.meta["rounds"] == 1
+    assert ecgm_planner.offset.weights.shape == (len(OFFSET_NAMES), 2)

@@ -44,8 +44,8 @@ class ECGMConfig:
     max_offset_omega: float = 1.0  # rad/s
 
 
-# Rounds of rollout and refit, and rollout episodes per round, for each budget.
-ROUNDS: dict[str, tuple[int, int]] = {"quick": (1, 1), "full": (3, 2)}
+# Rounds of rollout and refit, rollout episodes per round and their route stretch (m), per budget.
+ROUNDS: dict[str, tuple[int, int, float]] = {"quick": (1, 1, 10.0), "full": (3, 1, 120.0)}
 
 
 def offset_features(x: np.ndarray, expected: np.ndarray) -> np.ndarray:
@@ -152,10 +152,10 @@ def train(world: str = "urban", section: str = "train", budget: str = "full", ou
     from rich.console import Console
     from rich.table import Table
     from rider_bench.methods.expert import record_demos
-    from rider_bench.methods.lfd_rollout import drive_episodes
+    from rider_bench.methods.lfd_rollout import drive_episodes, episode_worlds
 
     episodes, route_length = budget_plan(budget)
-    rounds, rollouts = ROUNDS[budget]
+    rounds, rollouts, stretch = ROUNDS[budget]
     out = Path(out) if out is not None else DEFAULT_CHECKPOINT
     # Quick runs keep their demos beside the checkpoint (shared by TRAL and ECGM, never the real ones).
     demos_path = out.parent / f"{Path(world).stem}_{section}_quick_demos.npz" if budget == "quick" else None
@@ -171,8 +171,11 @@ def train(world: str = "urban", section: str = "train", budget: str = "full", ou
     for r in range(rounds):
         samples = OffsetSamples()
         planner.recording = samples
-        logs = drive_episodes(world, section, planner, rollouts, seed + 1000 * (r + 1), None,
-                              route_length=route_length, progress=progress, label=f"ECGM round {r + 1}")
+        # Each round drives a different stretch of the train route (quick: the first metres).
+        worlds = episode_worlds(world, section, rollouts, stretch, offset=0.0 if budget == "quick"
+                                else (r + 0.5) / rounds)
+        logs = drive_episodes(worlds, planner, seed + 1000 * (r + 1), None, progress=progress,
+                              label=f"ECGM round {r + 1}")
         planner.recording = None
         if len(samples) < 10:
             raise RuntimeError(f"ECGM round {r + 1} collected only {len(samples)} frames")

@@ -120,14 +120,19 @@ class ExpertPlanner:
         self._cum = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(self.path, axis=0), axis=1))]
         self._limits = self._speed_limits(self.path)
         self._index = 0
-        # Which task waypoint each path point leads to (for replanning from the middle of the route).
-        wps = np.asarray(self._task.waypoints, dtype=float)
-        self._wp_of_point = np.zeros(len(self.path), dtype=int)
-        k = 0
-        for i, p in enumerate(self.path):
-            while k < len(wps) - 1 and np.linalg.norm(p - wps[k]) < 0.75:
-                k += 1
-            self._wp_of_point[i] = k
+
+    def _replan_locally(self, pos: np.ndarray, idx: int, reach: float = 15.0) -> None:
+        """Off the path: A* back to the path point `reach` metres ahead, keep the rest of the plan.
+
+        Local, so that it fits well inside one act() call even on a loaded machine.
+        """
+        assert self._grid is not None
+        j = int(min(np.searchsorted(self._cum, self._cum[idx] + reach), len(self.path) - 1))
+        bridge = plan_route_path(self._grid, pos, self.path[j:j + 1], self.cfg.path)
+        self.path = np.vstack([bridge, self.path[j + 1:]])
+        self._cum = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(self.path, axis=0), axis=1))]
+        self._limits = self._speed_limits(self.path)
+        self._index = 0
 
     def _speed_limits(self, path: np.ndarray) -> np.ndarray:
         assert self._grid is not None and self._task is not None
@@ -179,7 +184,7 @@ class ExpertPlanner:
             return Action(-0.5, 0.0)
         idx, off = self._project(pos)
         if off > cfg.replan_distance:
-            self._plan_from(pos, np.asarray(task.waypoints, dtype=float)[self._wp_of_point[idx]:])
+            self._replan_locally(pos, idx)
             idx, off = self._project(pos)
         self._index = idx
 
@@ -237,13 +242,16 @@ def record_demos(world: str = "urban", episodes: int = 10, out: Path | None = No
                  reuse: bool = True) -> Path:
     """Drive the expert for `episodes` trials and write its demonstrations to an `.npz` (no pickle).
 
+    Episode i drives the i-th stretch of the route (`route_length` metres long; None: stretches of
+    1/episodes of the route that together cover it), with its own seed for start jitter and noise.
+
     Per frame: the TRAL/ECGM feature vector (terrain, state, goal and history features, computed
     with the command in force before the frame), the expert's command (v, omega) for that frame,
     the measured (v, omega), the episode index and the time. With `reuse`, an existing file made
     with the same settings is returned as it is.
     """
     from rich.console import Console
-    from rider_bench.methods.lfd_rollout import drive_episodes
+    from rider_bench.methods.lfd_rollout import drive_episodes, episode_worlds
     from rider_bench.methods.terrain_features import (
         FEATURE_MODALITY,
         FEATURE_NAMES,
@@ -278,8 +286,8 @@ def record_demos(world: str = "urban", episodes: int = 10, out: Path | None = No
     def on_episode(i: int) -> None:
         current[0] = i
 
-    logs = drive_episodes(world, section, ExpertPlanner(), episodes, seed, on_frame,
-                          route_length=route_length, progress=progress, label="expert demos",
+    worlds = episode_worlds(world, section, episodes, route_length)
+    logs = drive_episodes(worlds, ExpertPlanner(), seed, on_frame, progress=progress, label="expert demos",
                           on_episode=on_episode)
     if not feats:
         raise RuntimeError("the expert recorded no frames")

@@ -8,10 +8,11 @@ with the command the planner returned, to a callback. A rich progress bar counts
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 from rider_bench.methods.terrain_features import FeatureExtractor
+from rider_bench.worlds.world import World
 
 from rider_bench.planner import Action, Observation, Task
 from rider_bench.trial import EpisodeConfig, TrialResult
@@ -56,24 +57,74 @@ class EpisodeLog:
     result: TrialResult
 
 
-def drive_episodes(world: str, section: str, planner, episodes: int, seed: int,
-                   on_frame: FrameCallback | None, route_length: float | None = None,
-                   config: EpisodeConfig | None = None, progress: bool = True,
-                   label: str = "episodes",
-                   on_episode: Callable[[int], None] | None = None) -> list[EpisodeLog]:
-    """Run `episodes` trials of `planner` (seeds seed, seed+1, ...), tapping every frame."""
-    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+def route_stretch(world: World, start: float, length: float | None, clearance: float = 2.5) -> World:
+    """The same world with its route cut to `length` metres from arc length `start`.
+
+    The start slides forward (1 m steps) until no obstacle is within `clearance` metres of it, and the
+    robot starts facing along the route.
+    """
+    seg = np.linalg.norm(np.diff(world.route, axis=0), axis=1)
+    cum = np.r_[0.0, np.cumsum(seg)]
+    total = float(cum[-1])
+    centres = np.array([[o.x, o.y] for o in world.obstacles]) if world.obstacles else np.zeros((0, 2))
+    radii = np.array([o.footprint_radius for o in world.obstacles])
+
+    def point_at(s: float) -> tuple[np.ndarray, int]:
+        k = int(np.clip(np.searchsorted(cum, s, side="right") - 1, 0, len(seg) - 1))
+        t = (s - cum[k]) / max(seg[k], 1e-9)
+        return world.route[k] + t * (world.route[k + 1] - world.route[k]), k
+
+    s0 = float(np.clip(start, 0.0, max(total - 5.0, 0.0)))
+    for _ in range(20):
+        p0, _k = point_at(s0)
+        if not len(centres) or np.min(np.linalg.norm(centres - p0, axis=1) - radii) > clearance:
+            break
+        s0 = min(s0 + 1.0, max(total - 5.0, 0.0))
+    if s0 <= 0.0 and (length is None or length >= total):
+        return world
+    p0, k = point_at(s0)
+    route = np.vstack([p0[None], world.route[k + 1:]])
+    heading = route[1] - route[0]
+    cut = replace(world, route=route, start_yaw=float(np.arctan2(heading[1], heading[0])))
+    return cut.truncated(length) if length is not None else cut
+
+
+def episode_worlds(world: str, section: str, episodes: int, length: float | None,
+                   offset: float = 0.0) -> list[World]:
+    """One world per episode: stretch i starts at (offset + i / episodes) of the route, wrapping round.
+
+    `length` None: each stretch is 1/episodes of the route plus 10 m (together they cover it).
+    """
     from rider_bench.worlds.generate import load_world
+
+    full = load_world(world, section)
+    total = full.route_length
+    each = length if length is not None else total / episodes + 10.0
+    worlds = []
+    for i in range(episodes):
+        start = ((offset + i / episodes) % 1.0) * total
+        if length is not None and start + length > total:
+            start = max(total - length, 0.0)
+        worlds.append(route_stretch(full, start, each))
+    return worlds
+
+
+def drive_episodes(worlds: list[World], planner, seed: int, on_frame: FrameCallback | None,
+                   config: EpisodeConfig | None = None, progress: bool = True, label: str = "episodes",
+                   on_episode: Callable[[int], None] | None = None) -> list[EpisodeLog]:
+    """Run `planner` once in each world (seeds seed, seed+1, ...), tapping every frame."""
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
     from rider_bench.sim.episode import run_trial
 
-    w = load_world(world, section, route_length=route_length)
     cfg = config or EpisodeConfig()
     logs: list[EpisodeLog] = []
     columns = (TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
                TextColumn("{task.fields[frames]} frames"), TimeElapsedColumn())
+    metres = sum(w.route_length for w in worlds)
     with Progress(*columns, disable=not progress, transient=False) as bar:
-        job = bar.add_task(f"{label} ({world}/{section}, {w.route_length:.0f} m)", total=episodes, frames=0)
+        job = bar.add_task(f"{label} ({worlds[0].name}/{worlds[0].section}, {metres:.0f} m)",
+                           total=len(worlds), frames=0)
         frames = [0]
 
         def tick() -> None:
@@ -81,7 +132,7 @@ def drive_episodes(world: str, section: str, planner, episodes: int, seed: int,
             if frames[0] % 50 == 0:
                 bar.update(job, frames=frames[0])
 
-        for i in range(episodes):
+        for i, w in enumerate(worlds):
             if on_episode is not None:
                 on_episode(i)
             tap = FrameTap(planner, on_frame, tick)

@@ -161,6 +161,8 @@ def plot_training(log_csv: Path, out: Path) -> Path:
         series = log[["episode", column]].dropna() if column in log.columns else pd.DataFrame()
         if series.empty:
             ax.text(0.5, 0.5, f"{column}: not in log", ha="center", va="center", transform=ax.transAxes)
+            ax.set_xticks([])
+            ax.set_yticks([])
             continue
         ax.plot(series["episode"], series[column], color="tab:blue", alpha=0.25, lw=0.8)
         ax.plot(series["episode"], smooth(series[column].astype(float)), color="tab:blue", lw=1.8)

@@ -149,18 +149,32 @@ def _close_quietly(planner: object) -> None:
             pass
 
 
+def world_hash(world: World) -> str:
+    """sha256 (16 hex) of everything a trial sees of the world: a regenerated world is a new key."""
+    import hashlib
+
+    digest = hashlib.sha256()
+    for array in (world.heights, world.terrain, world.route):
+        digest.update(np.ascontiguousarray(array).tobytes())
+    digest.update(repr((world.name, world.section, world.seed, world.resolution, world.origin, world.classes,
+                        world.obstacles, world.start_yaw)).encode())
+    return digest.hexdigest()[:16]
+
+
 def plan_trials(world: World, section: str, planners: list[_PlannerIdentity], trials: int, seed: int,
                 config: EpisodeConfig, checkpoint: str | None = None,
                 trial_function: str = DEFAULT_TRIAL_FUNCTION) -> list[TrialSpec]:
     """Every trial of the run, trial-major so that an interrupted run is balanced across planners."""
     route_length = round(world.route_length, 3)
+    fingerprint = world_hash(world)
     extra_path = tuple(p for p in sys.path if p)
     specs = []
     for index in range(trials):
         s = trial_seed(seed, index)
         for ident in planners:
             key = TrialKey(world.name, section, ident.label, ident.config_hash, ident.checkpoint_sha,
-                           index, s, float(config.obs_hz), float(config.control_hz), route_length)
+                           index, s, float(config.obs_hz), float(config.control_hz), route_length,
+                           fingerprint)
             specs.append(TrialSpec(key, ident.name, checkpoint, config, seed, extra_path, trial_function))
     return specs
 

@@ -24,7 +24,7 @@ if TYPE_CHECKING:  # pandas is imported when rows are read, so trial workers sta
     import pandas as pd
 
 DEFAULT_DB = Path("results/rider_bench.sqlite")
-SCHEMA_VERSION = 1
+SCHEMA_VERSION = 2  # 2: world_hash joined the key (a regenerated world is a different trial)
 
 
 @dataclass(frozen=True)
@@ -41,6 +41,7 @@ class TrialKey:
     obs_hz: float
     control_hz: float
     route_length: float  # metres of route actually driven (after --route-length truncation)
+    world_hash: str = ""  # content hash of the generated world ("" in rows migrated from schema 1)
 
 
 KEY_COLUMNS = tuple(f.name for f in fields(TrialKey))
@@ -91,6 +92,7 @@ KEY_TYPES = {
     "obs_hz": "REAL NOT NULL",
     "control_hz": "REAL NOT NULL",
     "route_length": "REAL NOT NULL",
+    "world_hash": "TEXT NOT NULL DEFAULT ''",
 }
 ALL_COLUMNS = KEY_COLUMNS + tuple(RESULT_COLUMNS) + PROVENANCE_COLUMNS + ("stored_at",)
 
@@ -160,25 +162,41 @@ class Store:
         except sqlite3.DatabaseError as exc:
             raise UserError(f"cannot use database {self.path}: {exc}") from None
 
-    def _create_schema(self) -> None:
+    def _create_trials_table(self) -> None:
         columns = [f"{name} {KEY_TYPES[name]}" for name in KEY_COLUMNS]
         columns += [f"{name} {kind}" for name, kind in RESULT_COLUMNS.items()]
         columns += [f"{name} {'INTEGER' if name == 'run_seed' else 'TEXT'}" for name in PROVENANCE_COLUMNS]
         columns += ["stored_at TEXT NOT NULL DEFAULT (strftime('%Y-%m-%dT%H:%M:%fZ', 'now'))"]
-        self._db.execute("BEGIN IMMEDIATE")
         self._db.execute(
             "CREATE TABLE IF NOT EXISTS trials (id INTEGER PRIMARY KEY, "
             + ", ".join(columns)
             + f", UNIQUE ({', '.join(KEY_COLUMNS)}))"
         )
+
+    def _create_schema(self) -> None:
+        self._db.execute("BEGIN IMMEDIATE")
+        self._create_trials_table()
         self._db.execute("CREATE TABLE IF NOT EXISTS meta (name TEXT PRIMARY KEY, value TEXT)")
         self._db.execute(
             "INSERT OR IGNORE INTO meta (name, value) VALUES ('schema_version', ?)", (str(SCHEMA_VERSION),)
         )
+        version = int(self._db.execute("SELECT value FROM meta WHERE name = 'schema_version'").fetchone()[0])
+        if version == 1:
+            self._migrate_from_1()
+            version = SCHEMA_VERSION
         self._db.execute("COMMIT")
-        version = self._db.execute("SELECT value FROM meta WHERE name = 'schema_version'").fetchone()[0]
-        if int(version) != SCHEMA_VERSION:
-            raise UserError(f"database {self.path} has schema {version}, this code writes {SCHEMA_VERSION}")
+        if version != SCHEMA_VERSION:
+            raise UserError(f"database {self.path} has schema {version}, this code reads {SCHEMA_VERSION}")
+
+    def _migrate_from_1(self) -> None:
+        """Schema 1 had no world_hash: keep its rows with world_hash '' (inside the open transaction)."""
+        self._db.execute("ALTER TABLE trials RENAME TO trials_schema1")
+        self._create_trials_table()
+        old = {row[1] for row in self._db.execute("PRAGMA table_info(trials_schema1)")}
+        shared = ", ".join(c for c in ("id",) + ALL_COLUMNS if c in old)
+        self._db.execute(f"INSERT INTO trials ({shared}) SELECT {shared} FROM trials_schema1")
+        self._db.execute("DROP TABLE trials_schema1")
+        self._db.execute("UPDATE meta SET value = ? WHERE name = 'schema_version'", (str(SCHEMA_VERSION),))
 
     # -- writing ---------------------------------------------------------------------------------
     def add(self, key: TrialKey, result: TrialResult, provenance: TrialProvenance) -> None:

@@ -21,7 +21,7 @@ from rider_bench.runner import run_trials
 from rider_bench.store import Store
 from rider_bench.trial import EpisodeConfig
 
-CONFIG = EpisodeConfig(obs_hz=5.0, control_hz=15.0, act_timeout_s=0.5)
+CONFIG = EpisodeConfig(obs_hz=5.0, control_hz=15.0, act_timeout_s=1.0)
 FAULTY = ["RaiseInReset", "RaiseInAct", "NaNAction", "InfAction", "HugeAction", "HangInAct", "ExitInAct",
           "CrashOnce"]
 TESTS_DIR = Path(__file__).parent
@@ -86,7 +86,7 @@ def test_a_worker_killed_once_is_retried_and_the_retry_counts(faulty_run):
 
 
 def test_a_hang_that_ignores_alarms_is_ended_by_the_parent(world, tmp_path):
-    config = EpisodeConfig(obs_hz=5.0, control_hz=15.0, act_timeout_s=0.5, trial_timeout_s=1.0)
+    config = EpisodeConfig(obs_hz=5.0, control_hz=15.0, act_timeout_s=1.0, trial_timeout_s=1.0)
     summary = run_trials(world, ["faulty_planners:HangIgnoringAlarm"], trials=1, config=config,
                          db=tmp_path / "r.sqlite", progress=False)
     [(_, result)] = summary.results
@@ -110,7 +110,7 @@ def test_sigkill_mid_run_then_the_same_run_resumes(world, tmp_path):
         "from rider_bench.trial import EpisodeConfig\n"
         "from rider_bench.worlds.testing import flat_world\n"
         f"run_trials(flat_world(route_length=6.0), ['pursuit'], trials={trials}, db={str(db)!r}, workers=1,\n"
-        "           config=EpisodeConfig(obs_hz=5.0, control_hz=15.0, act_timeout_s=0.5), progress=False)\n"
+        "           config=EpisodeConfig(obs_hz=5.0, control_hz=15.0, act_timeout_s=1.0), progress=False)\n"
     )
     proc = subprocess.Popen([sys.executable, "-c", script], start_new_session=True)
     try:

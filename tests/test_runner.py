@@ -53,6 +53,17 @@ def test_trial_seeds_depend_on_run_seed_and_index_only(world):
     assert one[0].key.route_length == pytest.approx(6.0)
 
 
+def test_world_hash_tells_worlds_apart(world):
+    from rider_bench.worlds.world import Obstacle
+
+    from rider_bench.runner import world_hash
+
+    assert world_hash(world) == world_hash(flat_world(route_length=6.0))
+    post = Obstacle("lamp", "cylinder", 3.0, 5.0, 0.0, (0.1, 0.1, 3.0), (0.5, 0.5, 0.5))
+    assert world_hash(world) != world_hash(flat_world(route_length=6.0, obstacles=(post,)))
+    assert world_hash(world) != world_hash(flat_world(route_length=7.0))
+
+
 def test_pursuit_reaches_the_goal_and_rows_are_stored(inline_baseline):
     summary, db = inline_baseline
     assert summary.ran == TRIALS and summary.skipped == 0 and not summary.errors

@@ -101,3 +101,32 @@ def test_bad_paths_are_user_errors(tmp_path, bad):
     with pytest.raises(UserError) as info:
         Store(tmp_path / bad)
     assert "\n" not in str(info.value)
+
+
+def test_a_different_world_hash_is_a_different_trial(tmp_path):
+    with Store(tmp_path / "r.sqlite") as store:
+        old = key()
+        new = TrialKey(**{**old.__dict__, "world_hash": "regenerated"})
+        store.add(old, result(), PROVENANCE)
+        assert store.stored_keys([old, new]) == {old}
+
+
+def test_schema_1_store_is_migrated_keeping_its_rows(tmp_path):
+    path = tmp_path / "old.sqlite"
+    v1_columns = [c for c in ALL_COLUMNS if c != "world_hash"]
+    with sqlite3.connect(path) as conn:
+        key_columns = v1_columns[:10]
+        conn.execute(f"CREATE TABLE trials (id INTEGER PRIMARY KEY, {', '.join(v1_columns)}, "
+                     f"UNIQUE ({', '.join(key_columns)}))")
+        conn.execute("CREATE TABLE meta (name TEXT PRIMARY KEY, value TEXT)")
+        conn.execute("INSERT INTO meta VALUES ('schema_version', '1')")
+        old_key = dict(zip(key_columns, list(key().__dict__.values())[:10], strict=True))
+        values = {c: None for c in v1_columns} | old_key
+        values |= {"outcome": "success", "reason": "goal", "distance": 5.0, "stored_at": "2026-01-01"}
+        conn.execute(f"INSERT INTO trials ({', '.join(values)}) VALUES ({', '.join('?' * len(values))})",
+                     list(values.values()))
+    with Store(path) as store:
+        df = store.trials()
+        assert store.integrity_check() == "ok"
+        assert store.stored_keys([key()]) == {key()}  # old rows have world_hash ""
+    assert len(df) == 1 and df.distance.iloc[0] == 5.0 and df.world_hash.iloc[0] == ""

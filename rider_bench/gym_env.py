@@ -200,7 +200,7 @@ class RiderNavEnv(gym.Env):
         }
         self._world: World | None = None  # loaded lazily, reloaded when a reset option changes it
         self._episode: Any = None
-        self._episode_key: tuple[int, EpisodeConfig] | None = None
+        self._episode_for_world: tuple[World, EpisodeConfig] | None = None  # what the episode was built for
         self._task: Task | None = None
         self._last_obs: dict[str, np.ndarray] | None = None
         self._prev_remaining = 0.0
@@ -272,10 +272,11 @@ class RiderNavEnv(gym.Env):
         """The episode for `world`, built once (building a PyBullet scene takes seconds)."""
         from rider_bench.sim.episode import Episode
 
-        if self._episode is None or self._episode_key != (id(world), self.config):
+        built = self._episode_for_world
+        if self._episode is None or built is None or built[0] is not world or built[1] != self.config:
             self.close()
             self._episode = Episode(world, self.config)
-            self._episode_key = (id(world), self.config)
+            self._episode_for_world = (world, self.config)
         return self._episode
 
     def step(self, action: np.ndarray):

@@ -68,7 +68,7 @@ def test_reward_is_eq2_from_privileged_terms():
     env = small_env(reward_weights=weights)
     env.reset(seed=0)
     goal_terms = []
-    for _ in range(10):
+    for _ in range(30):
         _, reward, terminated, truncated, info = env.step(np.array([1.0, 0.0], np.float32))
         expected = weights[0] * info["r_goal"] + weights[1] * info["r_align"] + weights[2] * info["r_obs"]
         assert reward == pytest.approx(expected)
@@ -76,8 +76,8 @@ def test_reward_is_eq2_from_privileged_terms():
         goal_terms.append(info["r_goal"])
         if terminated or truncated:
             break
-    # Full speed straight along the route: about 0.2 m of progress per 1/15 s step once moving.
-    assert sum(goal_terms) > 0.5
+    # Full throttle along the route: the robot reaches ~3 m/s in about 2 s (30 steps of 1/15 s).
+    assert sum(goal_terms) > 2.0
     env.close()
 
 

@@ -337,11 +337,26 @@ def _run_local(specs: list[TrialSpec], world: World, workers: int, report: Repor
         slot.conn.close()
         slot.process = slot.conn = None
 
+    boot_failures = 0
+
     def died(slot: _Slot) -> None:
+        nonlocal boot_failures
         spec = slot.spec
         code = slot.process.exitcode if slot.process is not None else None
+        booted = slot.started_at is not None
         stop(slot, kill=True)
         slot.spec = None
+        if not booted:
+            # The worker died before its trial began: not the planner's doing. Twice in a row is
+            # a broken set-up (typically a script that calls run_trials without a main guard).
+            boot_failures += 1
+            if boot_failures >= 2:
+                raise UserError(
+                    f"worker processes die while starting (exit code {code}); a script that calls "
+                    "run_trials with executor 'local' must do so under `if __name__ == '__main__':`"
+                )
+            pending.appendleft(spec)
+            return
         attempts[spec.key] += 1
         if attempts[spec.key] < 2:
             pending.appendleft(spec)  # retry once, on a fresh worker
@@ -377,6 +392,7 @@ def _run_local(specs: list[TrialSpec], world: World, workers: int, report: Repor
                     kind, payload = message
                     if kind == "started":
                         slot.started_at = now
+                        boot_failures = 0
                         started(spec)
                     else:
                         slot.spec = None

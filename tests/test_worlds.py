@@ -197,7 +197,7 @@ def _write_variant(tmp_path: Path, old: str, new: str, base: str = "marsh") -> P
     "old,new,expected",
     [
         ("density = 5.0", 'density = "lots"', "obstacles.shrub.density: expected a number, got 'lots'"),
-        ("roughness_m = 0.05", "roughnes_m = 0.05", "ground.roughnes_m: unknown key"),
+        ("roughness_m = 0.04", "roughnes_m = 0.04", "ground.roughnes_m: unknown key"),
         ("length_m = 300.0\n", "\n", "route.length_m: missing field"),
         ("seed = 4409", "seed = 4.5", "sections.eval.seed: expected an integer, got 4.5"),
         ('terrain = "mud"', 'terrain = "mudd"', "patches.mud.terrain: unknown terrain class 'mudd'"),

@@ -14,7 +14,10 @@ from matplotlib.axes import Axes  # noqa: E402
 from matplotlib.collections import PatchCollection  # noqa: E402
 from matplotlib.patches import Circle, Patch, Polygon  # noqa: E402
 
+from .routing import step_heights  # noqa: E402
 from .world import Obstacle, World  # noqa: E402
+
+CLIFF_SLOPE = 0.7  # rise over run between neighbouring cells drawn as a cliff (the route spec's default)
 
 
 def hillshade(
@@ -45,11 +48,16 @@ def draw_world_map(world: World, ax: Axes, legend: bool = True) -> None:
     rgb = palette[world.terrain]
     shade = hillshade(world.heights, world.resolution)
     rgb = np.clip(rgb * (0.55 + 0.6 * shade[..., None]), 0.0, 1.0)
+    # cliffs a wheel cannot climb (trench walls, ridge flanks, kerbs over the limit) drawn dark
+    cliff = step_heights(world.heights.astype(np.float64)) / world.resolution > CLIFF_SLOPE
+    rgb[cliff] *= 0.35
     x0, x1, y0, y1 = world.extent
     ax.imshow(rgb, origin="lower", extent=(x0, x1, y0, y1), interpolation="nearest")
 
     kinds = sorted({ob.kind for ob in world.obstacles})
     handles = [Patch(color=c.color, label=c.name.replace("_", " ")) for c in world.classes]
+    if cliff.any():
+        handles.append(Patch(color=(0.15, 0.15, 0.12), label="cliff / trench wall"))
     for kind in kinds:
         group = [ob for ob in world.obstacles if ob.kind == kind]
         colour = np.mean([ob.color for ob in group], axis=0)

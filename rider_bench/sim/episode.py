@@ -94,10 +94,11 @@ class Episode:
         z = self.terrain.local_max_height(x, y, 1.0) + BASE_HEIGHT + 0.05
         if self.robot is not None:
             p.removeBody(self.robot.body, physicsClientId=self.client)
-        self.robot = Robot(self.client, x, y, z, yaw)
+        self.robot = Robot(self.client, x, y, z, yaw, self.terrain, self.friction, self.rolling,
+                           self.scene.ground)
         for _ in range(int(SETTLE_S * cfg.physics_hz)):
-            self._update_wheel_terrain(*self._base_xy_yaw())
             p.stepSimulation(physicsClientId=self.client)
+            self._physics_tick_failure()
         self.sensors = SensorSuite(self.terrain, self.obstacles, sensor_rng, self.sensor_config)
         self.route = RouteTracker(self.world.route)
         self._task = Task(world=self.world.name, section=self.world.section,
@@ -142,7 +143,7 @@ class Episode:
         co = min(max(omega, -cfg.max_omega), cfg.max_omega)
         if cv != v or co != omega:
             self.n_clamped += 1
-        self.robot.drive(cv, co)
+        self.robot.command(cv, co)
         self.ticks += 1
         target = self.ticks / cfg.control_hz
         while (self.physics_steps + 1) * self.physics_dt <= target + 1e-9:
@@ -199,21 +200,13 @@ class Episode:
         self.close()
 
     # ----------------------------------------------------------------- internals
-    def _base_xy_yaw(self) -> tuple[float, float, float]:
-        pos, q = p.getBasePositionAndOrientation(self.robot.body, physicsClientId=self.client)
-        yaw = math.atan2(2.0 * (q[3] * q[2] + q[0] * q[1]), 1.0 - 2.0 * (q[1] * q[1] + q[2] * q[2]))
-        return pos[0], pos[1], yaw
-
-    def _update_wheel_terrain(self, x: float, y: float, yaw: float) -> None:
-        for k, (wx, wy) in enumerate(self.robot.wheel_points(x, y, yaw)):
-            c = self.terrain.class_at_point(wx, wy)
-            self.robot.set_wheel_terrain(k, c, self.friction[c], self.rolling[c])
-
     def _physics_tick_failure(self) -> bool:
-        """Collision, flip and water after one physics step; also sets the wheels' terrain."""
+        """Collision, flip and water after one physics step; then the tyre forces for the next."""
         body, client = self.robot.body, self.client
-        for contact in p.getContactPoints(bodyA=body, physicsClientId=client):
-            if contact[2] in self.scene.obstacle_bodies:
+        contacts = p.getContactPoints(bodyA=body, physicsClientId=client)
+        obstacle_bodies = self.scene.obstacle_bodies
+        for contact in contacts:
+            if contact[2] in obstacle_bodies:
                 self.collided = True
                 self._end("collision")
                 return True
@@ -229,8 +222,8 @@ class Episode:
         if self.deep_water[self.terrain.class_at_point(pos[0], pos[1])]:
             self._end("water")
             return True
-        yaw = math.atan2(2.0 * (qw * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
-        self._update_wheel_terrain(pos[0], pos[1], yaw)
+        lin, ang = p.getBaseVelocity(body, physicsClientId=client)
+        self.robot.apply_traction(contacts, pos, q, lin, ang)
         return False
 
     def _control_tick_checks(self, state: TrueState) -> None:

@@ -1,4 +1,9 @@
-"""The Warthog-like skid-steer UGV: loading, (v, omega) drive and per-wheel terrain contact."""
+"""The Warthog-like skid-steer UGV: loading, (v, omega) commands and wheel traction.
+
+The URDF's wheels are frictionless supports in PyBullet; traction comes from tyres.py,
+applied at each wheel's contact point on every physics tick with the friction and rolling
+resistance of the terrain class under that wheel.
+"""
 
 from __future__ import annotations
 
@@ -8,18 +13,22 @@ from importlib import resources
 import pybullet as p
 
 from rider_bench.sim.scene import GROUP_BODY, GROUP_GROUND, GROUP_OBSTACLE, GROUP_WHEEL
+from rider_bench.sim.terrain import TerrainGrid
+from rider_bench.sim.tyres import TyreParams, wheel_force
 
 WHEEL_RADIUS = 0.30
 TRACK_WIDTH = 1.16  # metres between left and right wheel centres
 WHEELBASE = 1.0
-# Skid-steer wheels slip sideways when turning, so the effective track is wider than the
-# geometric one; calibrated so a commanded omega is met on concrete (see tests/test_sim.py).
-EFFECTIVE_TRACK = 1.9
+# Skid-steer wheels slip when turning, so the effective track is wider than the geometric
+# one; calibrated so a commanded omega is roughly met on concrete (see tests/test_sim.py).
+EFFECTIVE_TRACK = 1.6
 BASE_HEIGHT = 0.40  # base centre above flat ground at rest
-MAX_WHEEL_TORQUE = 120.0  # N m per wheel: about 4.8 m/s^2 of traction on flat ground
 WHEEL_NAMES = ("front_left_joint", "front_right_joint", "rear_left_joint", "rear_right_joint")
-WHEEL_OFFSETS = ((0.5, 0.58), (0.5, -0.58), (-0.5, 0.58), (-0.5, -0.58))  # robot-frame x, y
 LEFT = (True, False, True, False)
+# Tyre compliance: a wheel deflects ~2 cm under its share of the weight, so all four wheels
+# carry load on uneven ground (rigid contacts rest on two diagonal wheels).
+TYRE_STIFFNESS = 3.0e4  # N/m
+TYRE_DAMPING = 2900.0  # N s/m, about critical for a quarter of the robot
 
 
 def urdf_path() -> str:
@@ -27,41 +36,96 @@ def urdf_path() -> str:
 
 
 class Robot:
-    def __init__(self, client: int, x: float, y: float, z: float, yaw: float) -> None:
+    def __init__(self, client: int, x: float, y: float, z: float, yaw: float, terrain: TerrainGrid,
+                 friction: list[float], rolling: list[float], ground: int,
+                 tyres: TyreParams = TyreParams()) -> None:
         self.client = client
+        self.terrain = terrain
+        self.friction = friction
+        self.rolling = rolling
+        self.ground = ground
+        self.tyres = tyres
         self.body = p.loadURDF(urdf_path(), [x, y, z], p.getQuaternionFromEuler([0, 0, yaw]),
                                flags=p.URDF_USE_INERTIA_FROM_FILE, physicsClientId=client)
         names = {p.getJointInfo(self.body, j, physicsClientId=client)[1].decode(): j
                  for j in range(p.getNumJoints(self.body, physicsClientId=client))}
         self.wheels = tuple(names[n] for n in WHEEL_NAMES)
+        self.slot = {link: k for k, link in enumerate(self.wheels)}
         p.setCollisionFilterGroupMask(self.body, -1, GROUP_BODY, GROUP_GROUND | GROUP_OBSTACLE,
                                       physicsClientId=client)
         for j in self.wheels:
             p.setCollisionFilterGroupMask(self.body, j, GROUP_WHEEL, GROUP_GROUND, physicsClientId=client)
-            p.changeDynamics(self.body, j, lateralFriction=1.0, rollingFriction=0.0, spinningFriction=0.0,
+            p.changeDynamics(self.body, j, lateralFriction=0.0, rollingFriction=0.0, spinningFriction=0.0,
+                             contactStiffness=TYRE_STIFFNESS, contactDamping=TYRE_DAMPING,
                              physicsClientId=client)
         p.changeDynamics(self.body, -1, lateralFriction=0.6, physicsClientId=client)
-        self.wheel_class = [-1, -1, -1, -1]
-        self.drive(0.0, 0.0)
+        self.surface_speed = [0.0, 0.0, 0.0, 0.0]
+        self.wheel_classes = [0, 0, 0, 0]
+        self.wheel_loads = [0.0, 0.0, 0.0, 0.0]
+        self.command(0.0, 0.0)
 
-    def drive(self, v: float, omega: float) -> None:
-        """Wheel speeds from (v, omega): v_left = v - omega * B / 2, v_right = v + omega * B / 2."""
+    def command(self, v: float, omega: float) -> None:
+        """Wheel surface speeds from (v, omega): v_left = v - omega * B / 2, v_right = v + omega * B / 2."""
         half = 0.5 * omega * EFFECTIVE_TRACK
-        left, right = (v - half) / WHEEL_RADIUS, (v + half) / WHEEL_RADIUS
-        p.setJointMotorControlArray(
-            self.body, self.wheels, p.VELOCITY_CONTROL,
-            targetVelocities=[left if is_left else right for is_left in LEFT],
-            forces=[MAX_WHEEL_TORQUE] * 4, physicsClientId=self.client)
+        left, right = v - half, v + half
+        self.surface_speed = [left if is_left else right for is_left in LEFT]
+        # Spin the (frictionless) wheels for the GUI; it has no effect on the dynamics.
+        p.setJointMotorControlArray(self.body, self.wheels, p.VELOCITY_CONTROL,
+                                    targetVelocities=[u / WHEEL_RADIUS for u in self.surface_speed],
+                                    forces=[5.0] * 4, physicsClientId=self.client)
 
-    def wheel_points(self, x: float, y: float, yaw: float) -> list[tuple[float, float]]:
-        """World (x, y) under each wheel from the base pose (plain math: runs every physics tick)."""
-        c, s = math.cos(yaw), math.sin(yaw)
-        return [(x + c * ox - s * oy, y + s * ox + c * oy) for ox, oy in WHEEL_OFFSETS]
-
-    def set_wheel_terrain(self, wheel: int, class_index: int, friction: float, rolling: float) -> None:
-        """Contact dynamics of one wheel; PyBullet calls are made only when the class changes."""
-        if self.wheel_class[wheel] == class_index:
-            return
-        self.wheel_class[wheel] = class_index
-        p.changeDynamics(self.body, self.wheels[wheel], lateralFriction=friction, rollingFriction=rolling,
-                         physicsClientId=self.client)
+    def apply_traction(self, contacts: tuple, pos: tuple, quat: tuple, lin: tuple, ang: tuple) -> None:
+        """Tyre forces for the next physics step, from this step's wheel contacts (plain math: hot path)."""
+        load = [0.0, 0.0, 0.0, 0.0]
+        px = [0.0, 0.0, 0.0, 0.0]
+        py = [0.0, 0.0, 0.0, 0.0]
+        pz = [0.0, 0.0, 0.0, 0.0]
+        nx = [0.0, 0.0, 0.0, 0.0]
+        ny = [0.0, 0.0, 0.0, 0.0]
+        nz = [0.0, 0.0, 0.0, 0.0]
+        slot, ground = self.slot, self.ground
+        for c in contacts:
+            k = slot.get(c[3])
+            if k is None or c[2] != ground or c[9] <= 0.0:
+                continue
+            f = c[9]
+            load[k] += f
+            q, n = c[6], c[7]
+            px[k] += f * q[0]
+            py[k] += f * q[1]
+            pz[k] += f * q[2]
+            nx[k] += f * n[0]
+            ny[k] += f * n[1]
+            nz[k] += f * n[2]
+        self.wheel_loads = load
+        qx, qy, qz, qw = quat
+        # Body x axis (forward) in world coordinates.
+        fwx = 1.0 - 2.0 * (qy * qy + qz * qz)
+        fwy = 2.0 * (qx * qy + qw * qz)
+        fwz = 2.0 * (qx * qz - qw * qy)
+        for k in range(4):
+            n_load = load[k]
+            if n_load <= 0.0:
+                continue
+            cx, cy, cz = px[k] / n_load, py[k] / n_load, pz[k] / n_load
+            inv = 1.0 / math.sqrt(nx[k] ** 2 + ny[k] ** 2 + nz[k] ** 2)
+            ux, uy, uz = nx[k] * inv, ny[k] * inv, nz[k] * inv
+            d = fwx * ux + fwy * uy + fwz * uz
+            ex, ey, ez = fwx - d * ux, fwy - d * uy, fwz - d * uz
+            inv = 1.0 / max(math.sqrt(ex * ex + ey * ey + ez * ez), 1e-9)
+            ex, ey, ez = ex * inv, ey * inv, ez * inv
+            # Lateral axis: normal x forward (points left).
+            tx, ty, tz = uy * ez - uz * ey, uz * ex - ux * ez, ux * ey - uy * ex
+            rx, ry, rz = cx - pos[0], cy - pos[1], cz - pos[2]
+            vx = lin[0] + ang[1] * rz - ang[2] * ry
+            vy = lin[1] + ang[2] * rx - ang[0] * rz
+            vz = lin[2] + ang[0] * ry - ang[1] * rx
+            v_long = vx * ex + vy * ey + vz * ez
+            v_lat = vx * tx + vy * ty + vz * tz
+            cls = self.terrain.class_at_point(cx, cy)
+            self.wheel_classes[k] = cls
+            f_long, f_lat = wheel_force(self.tyres, self.surface_speed[k], v_long, v_lat, n_load,
+                                        self.friction[cls], self.rolling[cls])
+            p.applyExternalForce(self.body, -1,
+                                 [f_long * ex + f_lat * tx, f_long * ey + f_lat * ty, f_long * ez + f_lat * tz],
+                                 [cx, cy, cz], p.WORLD_FRAME, physicsClientId=self.client)

@@ -1,0 +1,66 @@
+"""Wheel-ground forces of the skid-steer UGV, computed per wheel on every physics tick.
+
+Why not PyBullet's own wheel friction: its sequential-impulse solver treats four rolling
+wheels with sticking contacts as an over-constrained system and settles on a compromise in
+which no contact slides, so a skid-steer barely turns while moving (measured: 0.07 rad/s for
+a differential that should give 0.78 rad/s). Here the wheels are frictionless supports in
+PyBullet and this module adds the traction forces, from a standard slip-based tyre model:
+
+* longitudinal: F_x = mu N (1 - exp(-|s| / s0)) sign(s), slip ratio s = (u - v_x) / max(|u|, |v_x|, V0),
+  with u the wheel's surface speed set by the motor; capped by the motor's DC torque-speed line;
+* lateral: F_y = -mu N (1 - exp(-|a| / a0)) sign(v_y), slip angle a = atan2(|v_y|, max(|v_x|, V0));
+* friction circle |(F_x, F_y)| <= mu N (a sliding tyre has no spare lateral grip: that is
+  what lets a skid-steer turn);
+* rolling resistance F_rr = -C_rr N, smoothed through zero speed.
+
+mu and C_rr come from the terrain class under the wheel's contact point, every tick, so mud
+(low mu, high C_rr) slips and slows the robot. s0 grows as mu falls (soft ground needs more
+slip to build traction).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class TyreParams:
+    radius: float = 0.30
+    stall_force: float = 800.0  # N per wheel at zero speed (240 N m motor torque at 0.3 m)
+    free_speed: float = 3.6  # m/s surface speed where the motor's torque reaches zero
+    slip_scale: float = 0.12  # s0 = slip_scale / mu
+    slip_angle_scale: float = 0.45  # a0, radians: soft enough that the robot turns while moving
+    low_speed: float = 1.0  # V0, m/s: keeps the model smooth (and explicit-step stable) near standstill
+    rolling_smoothing: float = 0.1  # m/s
+
+
+def wheel_force(p: TyreParams, u: float, vx: float, vy: float, load: float, mu: float,
+                crr: float) -> tuple[float, float]:
+    """Longitudinal and lateral force (N) on one wheel in its contact frame.
+
+    u: commanded surface speed (m/s); vx, vy: contact-point ground velocity along and across
+    the wheel; load: normal force (N); mu, crr: friction and rolling-resistance coefficients.
+    """
+    if load <= 0.0:
+        return 0.0, 0.0
+    grip = mu * load
+    denom = max(abs(u), abs(vx), p.low_speed)
+    s = (u - vx) / denom
+    s0 = p.slip_scale / max(mu, 0.05)
+    fx = grip * (1.0 - math.exp(-abs(s) / s0))
+    fx = fx if s >= 0.0 else -fx
+    # The motor cannot push harder than its torque-speed line allows (braking is not limited).
+    if fx * u > 0.0:
+        motor = p.stall_force * max(0.0, 1.0 - abs(u) / p.free_speed)
+        fx = max(-motor, min(motor, fx))
+    alpha = math.atan2(abs(vy), max(abs(vx), p.low_speed))
+    fy = grip * (1.0 - math.exp(-alpha / p.slip_angle_scale))
+    fy = -fy if vy > 0.0 else fy
+    total = math.hypot(fx, fy)
+    if total > grip:
+        k = grip / total
+        fx *= k
+        fy *= k
+    fx -= crr * load * math.tanh(vx / p.rolling_smoothing)
+    return fx, fy

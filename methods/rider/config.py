@@ -1,0 +1,112 @@
+"""RIDER's hyper-parameters and training budgets, in one documented place.
+
+`RiderConfig` fixes the networks and the losses: it is saved inside every checkpoint, so a
+planner always rebuilds the exact networks it was trained with. `Budget` fixes how much
+data is collected and how many updates are made; "quick" is for tests (well under 2 minutes),
+"full" is the shipped checkpoint's budget and is bounded by wall-clock minutes.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, fields
+
+CHECKPOINT_FORMAT = 1  # bump when the saved layout or the network shapes change incompatibly
+
+
+@dataclass(frozen=True)
+class RiderConfig:
+    # --- latent space (T_u and D_v) ---
+    latent_dim: int = 32  # q, size of the traversability representation z
+    min_std: float = 0.1  # floor on the std of every latent Gaussian (keeps KL finite)
+    max_std: float = 1.0  # ceiling, so the entropy bonus cannot blow the std up
+    image_channels: int = 16  # width of the first camera conv (then 2x, 2x)
+    elevation_channels: int = 16  # width of the first elevation conv
+    embed_dim: int = 192  # encoder's fused feature size before the Gaussian
+    state_hidden: int = 64  # MLP width over RobotState.vector()
+    depth_range: float = 20.0  # metres; depth is divided by this and clipped to [0, 1]
+    elevation_scale: float = 1.0  # metres; elevation is divided by this and clipped to [-2, 2]
+    gru_hidden: int = 128  # D_v's GRU width
+    head_hidden: int = 128  # width of the prediction heads
+    # --- loss (1): KL(T_u || D_v) over windows of L steps ---
+    window: int = 16  # L
+    kl_weight: float = 0.1  # scale of the KL terms against the head losses (they are small numbers)
+    kl_warmup: int = 200  # world-model updates over which the KL weight ramps from 0 to kl_weight
+    kl_balance: float = 0.8  # weight of the prior-side KL (trains D_v toward T_u); 1 - it trains T_u
+    free_nats: float = 1.0  # free bits: KL below this (per step, summed over z) is not penalised
+    overshoot_weight: float = 0.5  # weight of the open-loop (multi-step) KL, eq. (1) as written
+    entropy_weight: float = 1e-4  # the "- E[entropy(T_u)]" term of eq. (1), kept small (Adam turns a
+    # steady small gradient on the std into full-size steps: 1e-3 widened z until noise drowned it)
+    head_prior_weight: float = 0.25  # heads also fit on one-step prior samples (imagined states)
+    # head loss scales (additions to the paper: targets that reach the encoder)
+    motion_weight: float = 1.0
+    clearance_weight: float = 1.0
+    obstacle_weight: float = 1.0
+    continuation_weight: float = 1.0
+    speed_weight: float = 0.5
+    continuation_pos_weight: float = 20.0  # failures are rare; weight them in the BCE
+    clearance_cap: float = 5.0  # metres; sector clearance beyond this is "free"
+    # --- emulated rehearsals, eq. (3) ---
+    horizon: int = 15  # H, imagined steps (1 s at 15 Hz)
+    gamma: float = 0.97
+    lam: float = 0.95  # lambda-return mixing
+    actor_entropy: float = 3e-3  # weight of the action-entropy bonus
+    actor_hidden: int = 128
+    critic_hidden: int = 128
+    critic_ema: float = 0.02  # target critic update rate
+    fail_penalty: float = 3.0  # reward at a predicted failure (addition: the paper ends the episode)
+    waypoint_radius: float = 2.0  # metres; imagined progress stops counting inside it
+    goal_feature_range: float = 20.0  # metres; waypoint distance is divided by this and clipped
+    reverse_fraction: float = 0.25  # v ranges over [-fraction * max_speed, max_speed]
+    # --- optimisation (Adam) ---
+    model_lr: float = 6e-4
+    actor_lr: float = 2e-4
+    critic_lr: float = 4e-4
+    grad_clip: float = 100.0
+    batch_windows: int = 16  # windows per world-model batch
+    # the robot's limits the actor is scaled to (the task's values override at execution)
+    max_speed: float = 3.0
+    max_omega: float = 2.0
+    control_hz: float = 15.0  # model step; D_v advances one step per 1 / control_hz
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+    @classmethod
+    def from_dict(cls, data: dict) -> RiderConfig:
+        known = {f.name for f in fields(cls)}
+        return cls(**{k: v for k, v in data.items() if k in known})
+
+
+@dataclass(frozen=True)
+class Budget:
+    """How much to collect and fit. Rounds alternate collection and fitting."""
+
+    name: str
+    rounds: int  # upper bound on collection/fit rounds
+    max_minutes: float  # wall-clock bound; training stops after the round that passes it
+    episodes_per_round: int
+    episode_seconds: float  # simulated seconds of one collection episode (short, random start)
+    seed_rounds: int  # first rounds collect with the pursuit/expert controller plus noise
+    model_updates: int  # world-model gradient steps per round
+    behavior_updates: int  # actor-critic gradient steps per round
+    imagination_starts: int  # start states per actor-critic batch
+    replay_steps: int  # replay capacity in control steps (oldest episodes dropped)
+    route_length: float  # metres of each collection route (random segment of the train route)
+
+
+BUDGETS: dict[str, Budget] = {
+    "quick": Budget(name="quick", rounds=2, max_minutes=1.5, episodes_per_round=1, episode_seconds=6.0,
+                    seed_rounds=1, model_updates=8, behavior_updates=6, imagination_starts=64,
+                    replay_steps=2_000, route_length=25.0),
+    "full": Budget(name="full", rounds=400, max_minutes=50.0, episodes_per_round=4, episode_seconds=25.0,
+                   seed_rounds=3, model_updates=120, behavior_updates=80, imagination_starts=256,
+                   replay_steps=40_000, route_length=60.0),
+}
+
+
+def get_budget(name: str) -> Budget:
+    from rider_bench.errors import UserError
+
+    if name not in BUDGETS:
+        raise UserError(f"unknown budget '{name}' (known: {', '.join(BUDGETS)})")
+    return BUDGETS[name]

@@ -1,0 +1,205 @@
+"""Experience for RIDER: collection with the simulator, and the replay buffer of sequences.
+
+Collection drives `rider_bench.sim.episode.Episode` on short random stretches of the urban
+`train` route, recording every frame's sensor arrays, the (clamped, normalised) command that
+followed it, and privileged labels for the heads (ground truth, used for training only).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Protocol
+
+import numpy as np
+import torch
+
+from rider_bench.planner import Action, Observation, Task
+from rider_bench.rewards import reward_terms
+from rider_bench.trial import EpisodeConfig
+
+from .behavior import normalise_action
+from .config import RiderConfig
+from .features import frame_arrays
+from .heads import N_SECTORS, OBSTACLE_REWARD_FLOOR
+from .losses import SequenceBatch
+
+FAILURE_STATES = ("collision", "flip", "water")  # reasons that make the state itself a failure
+FRAME_KEYS = ("rgb", "depth", "elevation", "known", "state", "waypoint")
+LABEL_KEYS = ("action", "motion", "motion_mask", "clearance", "obstacle", "failure", "speed")
+
+
+@dataclass
+class EpisodeRecord:
+    """One collected episode: arrays with a leading time axis T, plus a summary."""
+
+    arrays: dict[str, np.ndarray]
+    reason: str  # how it ended (a trial.REASONS entry, or "cut" when the step budget ran out)
+    reward: float  # eq. (2) summed over the episode, with the weights current at collection
+    progress: float  # metres of route progress
+    policy: str  # "seed" or "actor"
+
+    @property
+    def length(self) -> int:
+        return int(self.arrays["action"].shape[0])
+
+
+class CollectionPolicy(Protocol):
+    name: str
+
+    def reset(self, task: Task) -> None: ...
+
+    def act(self, obs: Observation) -> Action: ...
+
+
+class NoisyWaypointPolicy:
+    """The seed controller: steer at the next waypoint at a per-episode cruise speed, with
+    Ornstein-Uhlenbeck noise on both commands so the model sees varied actions and some
+    near-misses and collisions."""
+
+    name = "seed"
+
+    def __init__(self, rng: np.random.Generator, noise: float = 0.5) -> None:
+        self.rng = rng
+        self.noise = noise
+        self._ou = np.zeros(2)
+        self._cruise = 2.0
+        self._task: Task | None = None
+
+    def reset(self, task: Task) -> None:
+        self._task = task
+        self._ou = np.zeros(2)
+        self._cruise = float(self.rng.uniform(0.8, 1.0) * task.max_speed)
+
+    def act(self, obs: Observation) -> Action:
+        assert self._task is not None
+        bearing = float(np.arctan2(obs.waypoint[1], obs.waypoint[0]))
+        self._ou = 0.85 * self._ou + self.noise * np.sqrt(1 - 0.85**2) * self.rng.standard_normal(2)
+        v = self._cruise * max(np.cos(bearing), 0.2) + self._ou[0] * self._task.max_speed * 0.5
+        omega = 1.5 * bearing + self._ou[1] * self._task.max_omega
+        return Action(float(np.clip(v, 0.0, self._task.max_speed)),
+                      float(np.clip(omega, -self._task.max_omega, self._task.max_omega)))
+
+
+def _relative_motion(pose0: np.ndarray, pose1: np.ndarray) -> np.ndarray:
+    """(dx, dy, dyaw) of pose1 in the frame of pose0 (poses are x, y, yaw)."""
+    d = pose1[:2] - pose0[:2]
+    c, s = np.cos(pose0[2]), np.sin(pose0[2])
+    dyaw = (pose1[2] - pose0[2] + np.pi) % (2 * np.pi) - np.pi
+    return np.array([c * d[0] + s * d[1], -s * d[0] + c * d[1], dyaw], dtype=np.float32)
+
+
+def collect_episode(world, policy: CollectionPolicy, cfg: RiderConfig, config: EpisodeConfig, seed: int,
+                    max_steps: int, weights: tuple[float, float, float]) -> EpisodeRecord:
+    """Drive one episode and record it. Frames come from each step's outcome, so every frame
+    has its privileged labels (the reset frame, which has none, only chooses the first action)."""
+    from rider_bench.sim.episode import Episode
+
+    dt_units = np.array([cfg.max_speed, cfg.max_speed, cfg.max_omega]) / cfg.control_hz
+    frames: dict[str, list] = {k: [] for k in FRAME_KEYS + LABEL_KEYS}
+    poses: list[np.ndarray] = []
+    episode = Episode(world, config, seed=seed)
+    reward_sum, reason = 0.0, "cut"
+    try:
+        task, obs = episode.reset()
+        policy.reset(task)
+        prev_remaining: float | None = None
+        start_remaining: float | None = None
+        last_remaining = 0.0
+        action = policy.act(obs)
+        for _ in range(max_steps):
+            v = float(np.clip(action.v, -cfg.reverse_fraction * cfg.max_speed, cfg.max_speed))
+            w = float(np.clip(action.omega, -cfg.max_omega, cfg.max_omega))
+            if frames["state"]:
+                frames["action"][-1] = normalise_action(v, w, cfg.max_speed, cfg.max_omega,
+                                                        cfg.reverse_fraction).numpy()
+            out = episode.step(Action(v, w))
+            priv = out.privileged
+            remaining = float(priv.route_remaining)
+            if prev_remaining is not None:
+                terms = reward_terms(prev_remaining, remaining, float(priv.heading_error),
+                                     np.asarray(priv.obstacle_distances, dtype=float))
+                reward_sum += terms.total(weights)
+            if start_remaining is None:
+                start_remaining = remaining
+            prev_remaining = last_remaining = remaining
+            if out.obs is not None:
+                _append_frame(frames, out.obs, priv, out.done and out.reason in FAILURE_STATES)
+                poses.append(np.asarray(priv.pose, dtype=np.float64))
+            if out.done:
+                reason = str(out.reason)
+                if out.obs is None and reason in FAILURE_STATES and frames["failure"]:
+                    frames["failure"][-1] = 1.0
+                break
+            action = policy.act(out.obs) if out.obs is not None else action
+    finally:
+        episode.close()
+    n = len(frames["state"])
+    motion = np.zeros((n, 3), dtype=np.float32)
+    mask = np.zeros(n, dtype=np.float32)
+    for t in range(n - 1):
+        motion[t] = _relative_motion(poses[t], poses[t + 1]) / dt_units
+        mask[t] = 1.0
+    frames["motion"] = list(motion)
+    frames["motion_mask"] = list(mask)
+    arrays = {k: np.stack(v) if n else np.zeros((0,)) for k, v in frames.items()}
+    progress = (start_remaining or 0.0) - last_remaining
+    return EpisodeRecord(arrays=arrays, reason=reason, reward=reward_sum, progress=progress,
+                         policy=policy.name)
+
+
+def _append_frame(frames: dict[str, list], obs: Observation, priv, failed: bool) -> None:
+    f = frame_arrays(obs)
+    for key in FRAME_KEYS:
+        frames[key].append(getattr(f, key))
+    frames["action"].append(np.zeros(2, dtype=np.float32))  # filled in when the next command is chosen
+    clearance = np.asarray(priv.sector_clearance, dtype=np.float32).reshape(N_SECTORS)
+    frames["clearance"].append(clearance)
+    obstacle = reward_terms(0.0, 0.0, 0.0, np.asarray(priv.obstacle_distances, dtype=float)).obstacle
+    frames["obstacle"].append(np.float32(max(obstacle, OBSTACLE_REWARD_FLOOR)))
+    frames["failure"].append(np.float32(1.0 if failed else 0.0))
+    frames["speed"].append(np.float32(priv.speed))
+
+
+@dataclass
+class ReplayBuffer:
+    """Episodes kept in memory, oldest dropped past `capacity` steps; samples windows of L steps."""
+
+    capacity: int
+    episodes: list[EpisodeRecord] = field(default_factory=list)
+
+    @property
+    def steps(self) -> int:
+        return sum(e.length for e in self.episodes)
+
+    def add(self, episode: EpisodeRecord) -> None:
+        if episode.length < 2:
+            return
+        self.episodes.append(episode)
+        while self.steps > self.capacity and len(self.episodes) > 1:
+            self.episodes.pop(0)
+
+    def sample(self, batch: int, length: int, rng: np.random.Generator,
+               failure_fraction: float = 0.1) -> SequenceBatch:
+        """`batch` windows of `length` frames. About `failure_fraction` of them end on a failure
+        frame (when there are any), so the rare failures reach the continuation head."""
+        usable = [e for e in self.episodes if e.length >= length]
+        if not usable:
+            raise ValueError(f"no episode of {length}+ steps in the replay buffer")
+        lengths = np.array([e.length for e in usable], dtype=float)
+        failed = [e for e in usable if e.arrays["failure"][-1] > 0]
+        picks: list[tuple[EpisodeRecord, int]] = []
+        for _ in range(batch):
+            if failed and rng.random() < failure_fraction:
+                ep = failed[int(rng.integers(len(failed)))]
+                start = ep.length - length
+            else:
+                ep = usable[int(rng.choice(len(usable), p=lengths / lengths.sum()))]
+                start = int(rng.integers(0, ep.length - length + 1))
+            picks.append((ep, start))
+        stacked = {k: np.stack([ep.arrays[k][s:s + length] for ep, s in picks])
+                   for k in FRAME_KEYS + LABEL_KEYS}
+        tensors = {k: torch.from_numpy(np.ascontiguousarray(v)) for k, v in stacked.items()}
+        for k in ("depth", "elevation", "state", "waypoint", "action", "motion", "motion_mask", "clearance",
+                  "obstacle", "failure", "speed"):
+            tensors[k] = tensors[k].to(torch.float32)
+        return SequenceBatch(**tensors)

@@ -1,0 +1,59 @@
+"""Prediction heads on z for the reward terms (an addition to the paper).
+
+A reconstruction-free latent trained by KL alone collapses to a constant; these heads put
+targets on z that reach the encoder, and they are what lets eq. (2) be computed inside the
+latent space during emulated rehearsals:
+
+* motion (z, a) -> the robot's own displacement over one control step (dx, dy, dyaw in the
+  robot frame): moving the waypoint by it gives goal progress r_goal and heading r_align;
+* clearance z -> nearest obstacle surface distance in 8 robot-frame sectors;
+* obstacle z -> the eq. (2) obstacle term r_obs (sum of -1/d_i within d_min);
+* continuation z -> logit that the trial goes on (no collision, flip, water or stuck);
+* speed z -> ground speed (keeps the robot's motion in z).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import torch
+from torch import nn
+from torch.nn import functional as F
+
+from .config import RiderConfig
+from .dynamics import ACTION_DIM
+from .latent import mlp
+
+N_SECTORS = 8
+OBSTACLE_REWARD_FLOOR = -10.0  # eq. (2)'s r_obs labels are clipped here (a touching obstacle gives -10)
+
+
+@dataclass
+class HeadOutputs:
+    clearance: torch.Tensor  # (..., 8) in [0, 1]: clearance / clearance_cap
+    obstacle: torch.Tensor  # (...,) predicted r_obs, <= 0
+    continuation_logit: torch.Tensor  # (...,)
+    speed: torch.Tensor  # (...,) speed / max_speed
+
+
+class RewardHeads(nn.Module):
+    def __init__(self, cfg: RiderConfig) -> None:
+        super().__init__()
+        q, h = cfg.latent_dim, cfg.head_hidden
+        self.motion = mlp(q + ACTION_DIM, h, 3)
+        self.clearance = mlp(q, h, N_SECTORS)
+        self.obstacle = mlp(q, h, 1)
+        self.continuation = mlp(q, h, 1)
+        self.speed = mlp(q, h, 1)
+
+    def state_heads(self, z: torch.Tensor) -> HeadOutputs:
+        return HeadOutputs(
+            clearance=torch.sigmoid(self.clearance(z)),
+            obstacle=-F.softplus(self.obstacle(z)).squeeze(-1),
+            continuation_logit=self.continuation(z).squeeze(-1),
+            speed=self.speed(z).squeeze(-1),
+        )
+
+    def motion_step(self, z: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
+        """(..., 3) normalised displacement (dx, dy in max_speed*dt units, dyaw in max_omega*dt)."""
+        return self.motion(torch.cat([z, action], dim=-1))

@@ -1,0 +1,118 @@
+"""Loss terms as named dicts: eq. (1) plus the head losses, and eq. (3)'s actor and critic.
+
+Every function returns {name: scalar tensor}; "total" is what the optimiser steps on.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import torch
+from torch.nn import functional as F
+
+from .config import RiderConfig
+from .features import encoder_inputs
+from .heads import OBSTACLE_REWARD_FLOOR
+from .latent import Gaussian, kl_divergence
+from .world_model import WorldModel
+
+
+@dataclass
+class SequenceBatch:
+    """B windows of L consecutive steps. Frame t's labels describe the state at frame t;
+    action[t] is the command applied after frame t (normalised); motion[t] the displacement it caused."""
+
+    rgb: torch.Tensor  # (B, L, 48, 64, 3) uint8
+    depth: torch.Tensor  # (B, L, 48, 64)
+    elevation: torch.Tensor  # (B, L, 32, 32)
+    known: torch.Tensor  # (B, L, 32, 32) bool
+    state: torch.Tensor  # (B, L, 15)
+    waypoint: torch.Tensor  # (B, L, 2)
+    action: torch.Tensor  # (B, L, 2) in [-1, 1]
+    motion: torch.Tensor  # (B, L, 3) normalised displacement
+    motion_mask: torch.Tensor  # (B, L) 1 where the next frame exists
+    clearance: torch.Tensor  # (B, L, 8) metres
+    obstacle: torch.Tensor  # (B, L) eq. (2) r_obs label
+    failure: torch.Tensor  # (B, L) 1 where the trial failed at this frame
+    speed: torch.Tensor  # (B, L) m/s
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        return tuple(self.action.shape[:2])  # type: ignore[return-value]
+
+
+def balanced_kl(post: Gaussian, prior: Gaussian, balance: float, free_nats: float) -> torch.Tensor:
+    """KL balancing (DreamerV2) with free bits: mostly moves the prior toward the posterior,
+    and stops pushing once the per-step KL is under `free_nats`."""
+    to_prior = kl_divergence(post.detach(), prior).clamp_min(free_nats)
+    to_post = kl_divergence(post, prior.detach()).clamp_min(free_nats)
+    return balance * to_prior + (1.0 - balance) * to_post
+
+
+def kl_warmup_scale(update: int, cfg: RiderConfig) -> float:
+    """Linear warm-up of the KL weight: the heads first put information into z, then the KL
+    shapes it (a full KL weight from step 0 collapses z toward the untrained prior)."""
+    return 1.0 if cfg.kl_warmup <= 0 else min(1.0, update / cfg.kl_warmup)
+
+
+def _head_losses(model: WorldModel, z: torch.Tensor, batch: SequenceBatch, sl: slice,
+                 cfg: RiderConfig) -> dict[str, torch.Tensor]:
+    """Head losses for latents z (B, T, q) standing for frames `sl` of the batch."""
+    out = model.state_heads(z)
+    clear_target = (batch.clearance[:, sl] / cfg.clearance_cap).clamp(0.0, 1.0)
+    obstacle_target = batch.obstacle[:, sl].clamp(min=OBSTACLE_REWARD_FLOOR)
+    # Failure frames are rare: BCE on "failed" (logit = -continuation) with a positive-class weight.
+    pos_weight = torch.tensor(cfg.continuation_pos_weight)
+    cont = F.binary_cross_entropy_with_logits(-out.continuation_logit, batch.failure[:, sl],
+                                              pos_weight=pos_weight)
+    motion_pred = model.heads.motion_step(z, batch.action[:, sl])
+    mask = batch.motion_mask[:, sl]
+    motion = ((motion_pred - batch.motion[:, sl]).pow(2).sum(-1) * mask).sum() / mask.sum().clamp_min(1.0)
+    return {
+        "motion": motion,
+        "clearance": F.mse_loss(out.clearance, clear_target) * 8.0,
+        "obstacle": F.huber_loss(out.obstacle, obstacle_target),
+        "continuation": cont,
+        "speed": F.mse_loss(out.speed, batch.speed[:, sl] / cfg.max_speed),
+    }
+
+
+def world_model_losses(model: WorldModel, batch: SequenceBatch, cfg: RiderConfig,
+                       generator: torch.Generator | None, kl_scale: float = 1.0) -> dict[str, torch.Tensor]:
+    """Eq. (1) over windows of L steps (one-step and open-loop KL), minus the entropy term,
+    plus the head losses on posterior samples and on one-step prior samples. `kl_scale` in
+    [0, 1] is the warm-up factor on the KL weight (see `kl_warmup_scale`)."""
+    b, length = batch.shape
+    image, grid, state = encoder_inputs(batch.rgb, batch.depth, batch.elevation, batch.known, batch.state,
+                                        cfg.depth_range, cfg.elevation_scale)
+    post_flat = model.encode(image, grid, state)
+    post = Gaussian(post_flat.mean.reshape(b, length, -1), post_flat.std.reshape(b, length, -1))
+    z_post = post.sample(generator)
+    # One-step prior: D_v(z_{t-1} ~ T_u, a_{t-1}) vs T_u at t.
+    prior1 = model.dynamics(z_post[:, :-1], batch.action[:, :-1])
+    post_next = Gaussian(post.mean[:, 1:], post.std[:, 1:])
+    kl_one = balanced_kl(post_next, prior1, cfg.kl_balance, cfg.free_nats).mean()
+    # Open loop, eq. (1) as written: z~ rolled by D_v from the window's first frame.
+    z_open = z_post[:, 0]
+    kl_open_terms = []
+    for t in range(1, length):
+        prior_t = model.dynamics(z_open, batch.action[:, t - 1])
+        post_t = Gaussian(post.mean[:, t], post.std[:, t])
+        kl_open_terms.append(balanced_kl(post_t, prior_t, cfg.kl_balance, cfg.free_nats))
+        z_open = prior_t.sample(generator)
+    kl_open = torch.stack(kl_open_terms, dim=1).mean()
+    entropy = post.entropy().mean()
+    heads_post = _head_losses(model, z_post, batch, slice(0, length), cfg)
+    heads_prior = _head_losses(model, prior1.sample(generator), batch, slice(1, length), cfg)
+    weights = {"motion": cfg.motion_weight, "clearance": cfg.clearance_weight,
+               "obstacle": cfg.obstacle_weight, "continuation": cfg.continuation_weight,
+               "speed": cfg.speed_weight}
+    head_total = sum(weights[k] * (heads_post[k] + cfg.head_prior_weight * heads_prior[k]) for k in weights)
+    kl_total = kl_scale * cfg.kl_weight * (kl_one + cfg.overshoot_weight * kl_open)
+    total = kl_total - cfg.entropy_weight * entropy + head_total
+    with torch.no_grad():
+        raw_kl = kl_divergence(post_next, prior1).mean()
+    losses = {"total": total, "kl": kl_one, "kl_open": kl_open, "kl_raw": raw_kl, "entropy": entropy}
+    losses.update({f"head_{k}": v for k, v in heads_post.items()})
+    losses.update({f"prior_head_{k}": v for k, v in heads_prior.items()})
+    return losses

@@ -1,0 +1,91 @@
+"""RiderPlanner: execution as the paper's section III-B describes.
+
+z comes from T_u when a frame arrives and from D_v between frames; the waypoint g is moved
+by the motion head between frames; the action is the actor's mean (deterministic). The model
+advances one D_v step per training control period (1 / cfg.control_hz), so the planner can act
+faster than frames arrive and faster than it was trained (e.g. 45 Hz with frames at 8-10 Hz).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import ClassVar
+
+import numpy as np
+import torch
+
+from rider_bench.planner import Action, Observation, Task
+
+from .behavior import normalise_action, scale_action
+from .checkpoint import load_checkpoint
+from .features import encoder_inputs, frame_arrays, goal_features
+from .world_model import move_waypoint
+
+DEFAULT_CHECKPOINT = Path(__file__).resolve().parent.parent / "checkpoints" / "rider.pt"
+
+
+class RiderPlanner:
+    name = "rider"
+    default_checkpoint: ClassVar[Path | None] = DEFAULT_CHECKPOINT
+
+    def __init__(self, checkpoint: str | Path | None = None) -> None:
+        torch.set_num_threads(1)
+        self._path = Path(checkpoint) if checkpoint is not None else DEFAULT_CHECKPOINT
+        self.nets = load_checkpoint(self._path)
+        self.cfg = self.nets.cfg
+        self._task: Task | None = None
+        self._z: torch.Tensor | None = None
+        self._waypoint = torch.zeros(2)
+        self._last = torch.zeros(2)  # last normalised action
+        self._model_dt = 1.0 / self.cfg.control_hz
+        self._pending = 0.0  # simulated seconds since the latent was last advanced
+
+    def checkpoint_path(self) -> Path | None:
+        return self._path
+
+    def config(self) -> dict:
+        return self.cfg.to_dict()
+
+    def reset(self, task: Task, seed: int) -> None:
+        # The policy is the actor's mean, so the seed changes nothing; kept for the protocol.
+        del seed
+        self._task = task
+        self._z = None
+        self._waypoint = torch.zeros(2)
+        self._last = torch.zeros(2)
+        self._pending = 0.0
+
+    def _limits(self) -> tuple[float, float]:
+        task = self._task
+        if task is None:
+            return self.cfg.max_speed, self.cfg.max_omega
+        return min(task.max_speed, self.cfg.max_speed), min(task.max_omega, self.cfg.max_omega)
+
+    @torch.inference_mode()
+    def act(self, obs: Observation | None) -> Action:
+        model, cfg = self.nets.model, self.cfg
+        control_dt = self._task.control_dt if self._task is not None else self._model_dt
+        if obs is not None:
+            f = frame_arrays(obs)
+            image, grid, state = encoder_inputs(f.rgb[None], f.depth[None], f.elevation[None], f.known[None],
+                                                f.state[None], cfg.depth_range, cfg.elevation_scale)
+            self._z = model.encode(image, grid, state).mean
+            self._waypoint = torch.as_tensor(f.waypoint, dtype=torch.float32)[None]
+            self._pending = 0.0
+        elif self._z is None:
+            return Action(0.0, 0.0)  # no frame yet: stand still
+        else:
+            self._pending += control_dt
+            # Emulated rehearsal between frames: D_v's mean and the motion head move (z, g) on.
+            while self._pending >= self._model_dt - 1e-9:
+                self._waypoint = move_waypoint(self._waypoint, model.displacement(self._z, self._last))
+                self._z = model.dynamics(self._z, self._last).mean
+                self._pending -= self._model_dt
+        goal = goal_features(self._waypoint, cfg.goal_feature_range)
+        action = self.nets.actor.mode(self._z, goal)[0]
+        v_max, w_max = self._limits()
+        v, omega = scale_action(action, cfg.max_speed, cfg.max_omega, cfg.reverse_fraction).tolist()
+        v = float(np.clip(v, -cfg.reverse_fraction * v_max, v_max))
+        omega = float(np.clip(omega, -w_max, w_max))
+        self._last = normalise_action(v, omega, cfg.max_speed, cfg.max_omega, cfg.reverse_fraction)[None]
+        return Action(v, omega)

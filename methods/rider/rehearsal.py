@@ -1,0 +1,137 @@
+"""Emulated rehearsals (section III-B): imagined rollouts of horizon H inside the latent space,
+rewarded by eq. (2) computed from the heads, and the actor-critic losses of eq. (3).
+
+The world model is frozen here (step 2 of the paper's two-step optimisation): rollouts run
+without gradient, and only the actor's log-probabilities and the critic carry gradients.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Protocol
+
+import torch
+
+from .behavior import Actor, Critic
+from .config import RiderConfig
+from .features import goal_features
+from .heads import HeadOutputs
+from .world_model import move_waypoint
+
+
+class ImaginationModel(Protocol):
+    """What a rehearsal needs from a world model (the learned one, or a toy in tests)."""
+
+    def step(self, z: torch.Tensor, action: torch.Tensor,
+             generator: torch.Generator | None) -> torch.Tensor: ...
+
+    def displacement(self, z: torch.Tensor, action: torch.Tensor) -> torch.Tensor: ...
+
+    def state_heads(self, z: torch.Tensor) -> HeadOutputs: ...
+
+
+@dataclass
+class Rollout:
+    z: torch.Tensor  # (H+1, N, q) imagined latents, z[0] the encoded start
+    goal: torch.Tensor  # (H+1, N, 3) goal features
+    pre_action: torch.Tensor  # (H, N, 2) pre-tanh actions taken
+    reward: torch.Tensor  # (H, N) eq. (2) reward of each step (plus the failure penalty)
+    continuation: torch.Tensor  # (H, N) probability that the state after step t is not a failure
+    terms: dict[str, torch.Tensor]  # (H, N) each reward term, for logging
+
+
+def step_reward(waypoint: torch.Tensor, next_waypoint: torch.Tensor, next_heads: HeadOutputs,
+                weights: tuple[float, float, float], cfg: RiderConfig) -> tuple[torch.Tensor, dict]:
+    """Eq. (2) on imagined quantities. r_goal = d^{t-1} - d^t to the waypoint (floored at the
+    switching radius, past which the real route moves on), r_align = max(-1, -|theta|) with
+    theta the waypoint's bearing, r_obs from the obstacle head."""
+    d0 = waypoint.norm(dim=-1).clamp_min(cfg.waypoint_radius)
+    d1 = next_waypoint.norm(dim=-1).clamp_min(cfg.waypoint_radius)
+    r_goal = d0 - d1
+    theta = torch.atan2(next_waypoint[..., 1], next_waypoint[..., 0]).abs()
+    r_align = torch.clamp(-theta, min=-1.0)
+    r_obs = next_heads.obstacle
+    cont = torch.sigmoid(next_heads.continuation_logit)
+    reward = weights[0] * r_goal + weights[1] * r_align + weights[2] * r_obs - cfg.fail_penalty * (1.0 - cont)
+    return reward, {"r_goal": r_goal, "r_align": r_align, "r_obs": r_obs, "continuation": cont}
+
+
+@torch.no_grad()
+def imagine(model: ImaginationModel, actor: Actor, z0: torch.Tensor, waypoint0: torch.Tensor,
+            weights: tuple[float, float, float], cfg: RiderConfig,
+            generator: torch.Generator | None) -> Rollout:
+    """Roll H steps from encoded start states z0 (N, q) with robot-frame waypoints (N, 2)."""
+    z, wp = z0, waypoint0
+    zs, goals, pres, rewards, conts = [z], [goal_features(wp, cfg.goal_feature_range)], [], [], []
+    terms: dict[str, list[torch.Tensor]] = {}
+    for _ in range(cfg.horizon):
+        pre = actor.sample(z, goals[-1], generator)
+        action = torch.tanh(pre)
+        next_wp = move_waypoint(wp, model.displacement(z, action))
+        z_next = model.step(z, action, generator)
+        reward, step_terms = step_reward(wp, next_wp, model.state_heads(z_next), weights, cfg)
+        for k, v in step_terms.items():
+            terms.setdefault(k, []).append(v)
+        pres.append(pre)
+        rewards.append(reward)
+        conts.append(step_terms["continuation"])
+        z, wp = z_next, next_wp
+        zs.append(z)
+        goals.append(goal_features(wp, cfg.goal_feature_range))
+    return Rollout(z=torch.stack(zs), goal=torch.stack(goals), pre_action=torch.stack(pres),
+                   reward=torch.stack(rewards), continuation=torch.stack(conts),
+                   terms={k: torch.stack(v) for k, v in terms.items()})
+
+
+def lambda_returns(reward: torch.Tensor, value: torch.Tensor, continuation: torch.Tensor, gamma: float,
+                   lam: float) -> torch.Tensor:
+    """R_t = r_t + gamma c_t ((1 - lam) V_{t+1} + lam R_{t+1}), R_H = V_H. reward (H,N), value (H+1,N)."""
+    horizon = reward.shape[0]
+    out = torch.empty_like(reward)
+    nxt = value[-1]
+    for t in reversed(range(horizon)):
+        nxt = reward[t] + gamma * continuation[t] * ((1.0 - lam) * value[t + 1] + lam * nxt)
+        out[t] = nxt
+    return out
+
+
+class ReturnScale:
+    """Running spread of the lambda-returns (5th to 95th percentile), to normalise advantages
+    across curriculum stages whose rewards differ in size (DreamerV3's return normalisation)."""
+
+    def __init__(self, decay: float = 0.99) -> None:
+        self.decay = decay
+        self.value: float | None = None
+
+    def update(self, returns: torch.Tensor) -> float:
+        spread = float(torch.quantile(returns.flatten(), 0.95) - torch.quantile(returns.flatten(), 0.05))
+        self.value = spread if self.value is None else self.decay * self.value + (1 - self.decay) * spread
+        return max(1.0, self.value)
+
+
+def actor_critic_losses(rollout: Rollout, actor: Actor, critic: Critic, target_critic: Critic,
+                        scale: ReturnScale, cfg: RiderConfig) -> dict[str, torch.Tensor]:
+    """Eq. (3): sum_t gamma^t ln p(a_t) (R_t - Rbar_t) + entropy, with R_t the lambda-return and
+    Rbar_t the critic's baseline; the critic regresses on the lambda-returns."""
+    horizon = rollout.reward.shape[0]
+    with torch.no_grad():
+        target_values = target_critic(rollout.z, rollout.goal)  # (H+1, N)
+        returns = lambda_returns(rollout.reward, target_values, rollout.continuation, cfg.gamma, cfg.lam)
+        # gamma^t times the probability of still being alive at t (a failed rollout stops counting).
+        alive = torch.cat([torch.ones_like(rollout.continuation[:1]),
+                           torch.cumprod(rollout.continuation[:-1], dim=0)], dim=0)
+        discount = alive * cfg.gamma ** torch.arange(horizon, dtype=torch.float32)[:, None]
+        baseline = critic(rollout.z[:-1], rollout.goal[:-1])
+        advantage = (returns - baseline) / scale.update(returns)
+    log_prob, entropy = actor.log_prob_entropy(rollout.z[:-1], rollout.goal[:-1], rollout.pre_action)
+    policy = -(discount * log_prob * advantage).mean()
+    entropy_bonus = (discount * entropy).mean()
+    actor_loss = policy - cfg.actor_entropy * entropy_bonus
+    value = critic(rollout.z[:-1], rollout.goal[:-1])
+    critic_loss = 0.5 * (discount * (value - returns).pow(2)).mean()
+    return {
+        "actor": actor_loss, "critic": critic_loss, "policy": policy.detach(),
+        "action_entropy": entropy_bonus.detach(),
+        "critic_value": value.detach().mean(), "imagined_return": rollout.reward.sum(0).mean(),
+        "lambda_return": returns.mean(),
+    }

@@ -1,0 +1,189 @@
+"""RIDER: world-model losses, latent usefulness, rehearsal learning, and a quick training run."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch
+from rider_bench.methods.rider.behavior import Actor, Critic, normalise_action, scale_action
+from rider_bench.methods.rider.config import RiderConfig
+from rider_bench.methods.rider.features import encoder_inputs
+from rider_bench.methods.rider.heads import HeadOutputs
+from rider_bench.methods.rider.losses import SequenceBatch, kl_warmup_scale, world_model_losses
+from rider_bench.methods.rider.rehearsal import (
+    ReturnScale,
+    actor_critic_losses,
+    imagine,
+    lambda_returns,
+)
+from rider_bench.methods.rider.world_model import WorldModel, move_waypoint
+
+SMALL = RiderConfig(latent_dim=16, image_channels=4, elevation_channels=4, embed_dim=64, state_hidden=16,
+                    gru_hidden=32, head_hidden=64, actor_hidden=32, critic_hidden=32, window=6, kl_warmup=50)
+
+
+def synthetic_batch(rng: np.random.Generator, batch: int, length: int) -> SequenceBatch:
+    """A point robot in a unit box: actions move it; the image shows it as a bright column,
+    the elevation grid as a bump, the state vector as two numbers; the labels (clearance to the box walls, speed, motion) are
+    functions of the hidden position, so a useful latent must encode it."""
+    pos = rng.uniform(-0.8, 0.8, size=(batch, 2))
+    actions = rng.uniform(-1, 1, size=(batch, length, 2))
+    rgb = np.zeros((batch, length, 48, 64, 3), dtype=np.uint8)
+    depth = np.full((batch, length, 48, 64), 5.0, dtype=np.float32)
+    elevation = np.zeros((batch, length, 32, 32), dtype=np.float32)
+    clearance = np.zeros((batch, length, 8), dtype=np.float32)
+    positions = np.zeros((batch, length, 2))
+    for t in range(length):
+        positions[:, t] = pos
+        cols = ((pos[:, 0] + 1) / 2 * 63).astype(int)
+        rows = ((pos[:, 1] + 1) / 2 * 31).astype(int)
+        for b in range(batch):
+            rgb[b, t, :, max(cols[b] - 2, 0):cols[b] + 3] = 255
+            depth[b, t, :, max(cols[b] - 2, 0):cols[b] + 3] = 2.0 + pos[b, 1]
+            elevation[b, t, max(rows[b] - 2, 0):rows[b] + 3, 10:22] = 1.0
+        wall = np.stack([1 - pos[:, 0], 1 + pos[:, 0], 1 - pos[:, 1], 1 + pos[:, 1]], axis=1)
+        clearance[:, t] = np.repeat(wall, 2, axis=1) * 2.0
+        pos = np.clip(pos + 0.1 * actions[:, t], -1, 1)
+    motion = np.zeros((batch, length, 3), dtype=np.float32)
+    motion[:, :-1, :2] = np.diff(positions, axis=1) / 0.2
+    mask = np.ones((batch, length), dtype=np.float32)
+    mask[:, -1] = 0
+    state = np.zeros((batch, length, 15), dtype=np.float32)
+    state[..., 6:8] = positions  # also in the (kept) velocity slots of the state vector
+    f = torch.float32
+    return SequenceBatch(
+        rgb=torch.from_numpy(rgb), depth=torch.from_numpy(depth), elevation=torch.from_numpy(elevation),
+        known=torch.ones(batch, length, 32, 32, dtype=torch.bool), state=torch.from_numpy(state),
+        waypoint=torch.zeros(batch, length, 2), action=torch.from_numpy(actions).to(f),
+        motion=torch.from_numpy(motion), motion_mask=torch.from_numpy(mask),
+        clearance=torch.from_numpy(clearance), obstacle=torch.zeros(batch, length),
+        failure=torch.zeros(batch, length), speed=torch.from_numpy(np.linalg.norm(positions, axis=-1)).to(f),
+    )
+
+
+def fit_world_model(steps: int, seed: int = 0) -> tuple[WorldModel, list[dict[str, float]], np.random.Generator]:
+    rng = np.random.default_rng(seed)
+    gen = torch.Generator().manual_seed(seed)
+    torch.manual_seed(seed)
+    model = WorldModel(SMALL)
+    opt = torch.optim.Adam(model.parameters(), lr=3e-3)
+    history = []
+    for _ in range(steps):
+        losses = world_model_losses(model, synthetic_batch(rng, 8, SMALL.window), SMALL, gen,
+                                    kl_scale=kl_warmup_scale(len(history), SMALL))
+        opt.zero_grad()
+        losses["total"].backward()
+        opt.step()
+        history.append({k: float(v.detach()) for k, v in losses.items()})
+    return model, history, rng
+
+
+@pytest.fixture(scope="module")
+def fitted():
+    return fit_world_model(steps=150)
+
+
+def test_loss_dict_names_and_finite():
+    rng = np.random.default_rng(1)
+    losses = world_model_losses(WorldModel(SMALL), synthetic_batch(rng, 2, SMALL.window), SMALL,
+                                torch.Generator().manual_seed(0))
+    for name in ("total", "kl", "kl_open", "entropy", "head_motion", "head_clearance", "head_continuation"):
+        assert name in losses and torch.isfinite(losses[name])
+
+
+def test_kl_falls_on_synthetic_sequences(fitted):
+    _, history, _ = fitted
+    early = np.mean([h["kl_raw"] for h in history[:15]])
+    late = np.mean([h["kl_raw"] for h in history[-15:]])
+    peak = max(h["kl_raw"] for h in history)
+    assert late < early or late < 0.5 * peak, (early, late, peak)
+
+
+def test_latent_not_collapsed_heads_beat_constant(fitted):
+    model, _, rng = fitted
+    held_out = synthetic_batch(rng, 16, SMALL.window)
+    image, grid, state = encoder_inputs(held_out.rgb, held_out.depth, held_out.elevation, held_out.known,
+                                        held_out.state, SMALL.depth_range, SMALL.elevation_scale)
+    with torch.no_grad():
+        z = model.encode(image, grid, state).mean
+        pred = model.state_heads(z).clearance * SMALL.clearance_cap
+    target = held_out.clearance.reshape(-1, 8).clamp(max=SMALL.clearance_cap)
+    head_mse = float((pred - target).pow(2).mean())
+    constant_mse = float((target - target.mean(0)).pow(2).mean())
+    assert head_mse < 0.5 * constant_mse, (head_mse, constant_mse)
+    # And z itself varies across frames (not one point for every input).
+    assert float(z.std(0).mean()) > 0.05
+
+
+def test_move_waypoint_is_rigid_motion():
+    wp = torch.tensor([[4.0, 0.0]])
+    # Drive 1 m forward and turn left 90 degrees: the waypoint is now 3 m to the right.
+    out = move_waypoint(wp, torch.tensor([[1.0, 0.0, np.pi / 2]]))
+    assert torch.allclose(out, torch.tensor([[0.0, -3.0]]), atol=1e-5)
+
+
+def test_action_scaling_round_trips():
+    a = torch.tensor([[-1.0, -1.0], [0.3, 0.2], [1.0, 1.0]])
+    vw = scale_action(a, 3.0, 2.0, 0.25)
+    assert vw[0, 0] == pytest.approx(-0.75) and vw[2, 0] == pytest.approx(3.0) and vw[2, 1] == pytest.approx(2.0)
+    back = normalise_action(vw[:, 0], vw[:, 1], 3.0, 2.0, 0.25)
+    assert torch.allclose(back, a, atol=1e-5)
+
+
+def test_lambda_returns_match_hand_values():
+    reward = torch.tensor([[1.0], [1.0]])
+    value = torch.tensor([[0.0], [0.0], [10.0]])
+    cont = torch.ones(2, 1)
+    out = lambda_returns(reward, value, cont, gamma=0.5, lam=1.0)
+    # Monte-Carlo with bootstrap: R1 = 1 + 0.5*10 = 6, R0 = 1 + 0.5*6 = 4.
+    assert torch.allclose(out[:, 0], torch.tensor([4.0, 6.0]))
+
+
+class ToyUnicycle:
+    """A known world model: z carries nothing, the robot moves exactly as commanded, no obstacles."""
+
+    def __init__(self, cfg: RiderConfig) -> None:
+        self.cfg = cfg
+
+    def step(self, z, action, generator):
+        return z
+
+    def displacement(self, z, action):
+        vw = scale_action(action, self.cfg.max_speed, self.cfg.max_omega, self.cfg.reverse_fraction)
+        dt = 1.0 / self.cfg.control_hz
+        return torch.stack([vw[..., 0] * dt, torch.zeros_like(vw[..., 0]), vw[..., 1] * dt], dim=-1)
+
+    def state_heads(self, z):
+        n = z.shape[:-1]
+        return HeadOutputs(clearance=torch.ones(*n, 8), obstacle=torch.zeros(n),
+                           continuation_logit=torch.full(n, 20.0), speed=torch.zeros(n))
+
+
+def test_imagined_returns_rise_with_actor_critic_on_toy_model():
+    cfg = SMALL
+    torch.manual_seed(0)
+    actor, critic, target = Actor(cfg), Critic(cfg), Critic(cfg)
+    target.load_state_dict(critic.state_dict())
+    opt_a = torch.optim.Adam(actor.parameters(), lr=3e-3)
+    opt_c = torch.optim.Adam(critic.parameters(), lr=3e-3)
+    gen = torch.Generator().manual_seed(0)
+    rng = np.random.default_rng(0)
+    model, scale, weights = ToyUnicycle(cfg), ReturnScale(), (0.4, 0.2, 0.4)
+    returns = []
+    for _ in range(80):
+        angle = rng.uniform(-np.pi, np.pi, size=128)
+        dist = rng.uniform(5, 15, size=128)
+        wp = torch.tensor(np.stack([dist * np.cos(angle), dist * np.sin(angle)], 1), dtype=torch.float32)
+        rollout = imagine(model, actor, torch.zeros(128, cfg.latent_dim), wp, weights, cfg, gen)
+        losses = actor_critic_losses(rollout, actor, critic, target, scale, cfg)
+        opt_a.zero_grad()
+        losses["actor"].backward()
+        opt_a.step()
+        opt_c.zero_grad()
+        losses["critic"].backward()
+        opt_c.step()
+        with torch.no_grad():
+            for p, q in zip(target.parameters(), critic.parameters(), strict=True):
+                p.lerp_(q, 0.05)
+        returns.append(float(losses["imagined_return"]))
+    assert np.mean(returns[-10:]) > np.mean(returns[:10]) + 0.3, (returns[:10], returns[-10:])

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -13,6 +15,7 @@ from rider_bench.worlds.generate import (
     load_spec,
     load_world,
     resolve_spec_path,
+    world_digest,
 )
 from rider_bench.worlds.grid import Grid
 from rider_bench.worlds.maps import draw_world_map, save_world_map
@@ -57,6 +60,19 @@ def test_generation_is_deterministic_bit_for_bit() -> None:
     assert a.route.tobytes() == b.route.tobytes()
     assert a.obstacles == b.obstacles
     assert a.start_yaw == b.start_yaw
+
+
+def test_generation_is_the_same_in_another_process() -> None:
+    """No hidden state (global RNG, hash order): a fresh interpreter builds the same world."""
+    code = (
+        "from rider_bench.worlds.generate import load_world, world_digest; "
+        "print(world_digest(load_world('marsh')))"
+    )
+    out = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, check=True, timeout=120
+    )
+    assert out.stdout.strip() == world_digest(load_world("marsh", "eval"))
+    assert world_digest(load_world("marsh", "eval")) != world_digest(load_world("marsh", "train"))
 
 
 def test_sections_use_different_seeds_and_differ() -> None:

@@ -24,8 +24,8 @@ SMALL = RiderConfig(latent_dim=16, image_channels=4, elevation_channels=4, embed
 
 def synthetic_batch(rng: np.random.Generator, batch: int, length: int) -> SequenceBatch:
     """A point robot in a unit box: actions move it; the image shows it as a bright column,
-    the elevation grid as a bump, the state vector as two numbers; the labels (clearance to the box walls, speed, motion) are
-    functions of the hidden position, so a useful latent must encode it."""
+    the elevation grid as a bump, the state vector as two numbers; the labels (clearance to the
+    box walls, speed, motion) are functions of the hidden position, so a useful latent must encode it."""
     pos = rng.uniform(-0.8, 0.8, size=(batch, 2))
     actions = rng.uniform(-1, 1, size=(batch, length, 2))
     rgb = np.zeros((batch, length, 48, 64, 3), dtype=np.uint8)
@@ -61,7 +61,7 @@ def synthetic_batch(rng: np.random.Generator, batch: int, length: int) -> Sequen
     )
 
 
-def fit_world_model(steps: int, seed: int = 0) -> tuple[WorldModel, list[dict[str, float]], np.random.Generator]:
+def fit_world_model(steps: int, seed: int = 0) -> tuple[WorldModel, list[dict], np.random.Generator]:
     rng = np.random.default_rng(seed)
     gen = torch.Generator().manual_seed(seed)
     torch.manual_seed(seed)
@@ -125,7 +125,8 @@ def test_move_waypoint_is_rigid_motion():
 def test_action_scaling_round_trips():
     a = torch.tensor([[-1.0, -1.0], [0.3, 0.2], [1.0, 1.0]])
     vw = scale_action(a, 3.0, 2.0, 0.25)
-    assert vw[0, 0] == pytest.approx(-0.75) and vw[2, 0] == pytest.approx(3.0) and vw[2, 1] == pytest.approx(2.0)
+    assert vw[0, 0] == pytest.approx(-0.75) and vw[2, 0] == pytest.approx(3.0)
+    assert vw[2, 1] == pytest.approx(2.0)
     back = normalise_action(vw[:, 0], vw[:, 1], 3.0, 2.0, 0.25)
     assert torch.allclose(back, a, atol=1e-5)
 

@@ -23,12 +23,12 @@ class RiderConfig:
     elevation_channels: int = 16  # width of the first elevation conv
     embed_dim: int = 192  # encoder's fused feature size before the Gaussian
     state_hidden: int = 64  # MLP width over RobotState.vector()
-    depth_range: float = 20.0  # metres; depth is divided by this and clipped to [0, 1]
+    depth_range: float = 10.0  # metres (the camera's range); depth is divided by this and clipped to [0, 1]
     elevation_scale: float = 1.0  # metres; elevation is divided by this and clipped to [-2, 2]
     gru_hidden: int = 128  # D_v's GRU width
     head_hidden: int = 128  # width of the prediction heads
     # --- loss (1): KL(T_u || D_v) over windows of L steps ---
-    window: int = 16  # L
+    window: int = 16  # L, steps per training window (2.1 s at 7.5 Hz)
     kl_weight: float = 0.1  # scale of the KL terms against the head losses (they are small numbers)
     kl_warmup: int = 200  # world-model updates over which the KL weight ramps from 0 to kl_weight
     kl_balance: float = 0.8  # weight of the prior-side KL (trains D_v toward T_u); 1 - it trains T_u
@@ -46,7 +46,7 @@ class RiderConfig:
     continuation_pos_weight: float = 20.0  # failures are rare; weight them in the BCE
     clearance_cap: float = 5.0  # metres; sector clearance beyond this is "free"
     # --- emulated rehearsals, eq. (3) ---
-    horizon: int = 15  # H, imagined steps (1 s at 15 Hz)
+    horizon: int = 15  # H, imagined steps (2 s at 7.5 Hz)
     gamma: float = 0.97
     lam: float = 0.95  # lambda-return mixing
     actor_entropy: float = 3e-3  # weight of the action-entropy bonus
@@ -62,11 +62,14 @@ class RiderConfig:
     actor_lr: float = 2e-4
     critic_lr: float = 4e-4
     grad_clip: float = 100.0
-    batch_windows: int = 16  # windows per world-model batch
     # the robot's limits the actor is scaled to (the task's values override at execution)
     max_speed: float = 3.0
     max_omega: float = 2.0
-    control_hz: float = 15.0  # model step; D_v advances one step per 1 / control_hz
+    # D_v's step: one model step per 1 / model_hz seconds. Training collects frames at this rate
+    # (commands at twice it, each held for two ticks): sensors are the simulator's main cost,
+    # and between frames D_v carries the latent, as at execution.
+    model_hz: float = 7.5
+    collect_control_hz: float = 15.0
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -92,15 +95,16 @@ class Budget:
     imagination_starts: int  # start states per actor-critic batch
     replay_steps: int  # replay capacity in control steps (oldest episodes dropped)
     route_length: float  # metres of each collection route (random segment of the train route)
+    batch_windows: int  # windows of L steps per world-model batch (and imagination starts / L)
 
 
 BUDGETS: dict[str, Budget] = {
     "quick": Budget(name="quick", rounds=2, max_minutes=1.5, episodes_per_round=1, episode_seconds=6.0,
                     seed_rounds=1, model_updates=8, behavior_updates=6, imagination_starts=64,
-                    replay_steps=2_000, route_length=25.0),
+                    replay_steps=2_000, route_length=25.0, batch_windows=4),
     "full": Budget(name="full", rounds=400, max_minutes=50.0, episodes_per_round=4, episode_seconds=25.0,
                    seed_rounds=3, model_updates=120, behavior_updates=80, imagination_starts=256,
-                   replay_steps=40_000, route_length=60.0),
+                   replay_steps=40_000, route_length=60.0, batch_windows=16),
 }
 
 

@@ -12,7 +12,9 @@ from typing import Protocol
 
 import numpy as np
 import torch
+from rider_bench.worlds.world import World
 
+from rider_bench.gym_env import sample_segment, world_for_segment
 from rider_bench.planner import Action, Observation, Task
 from rider_bench.rewards import reward_terms
 from rider_bench.trial import EpisodeConfig
@@ -40,7 +42,7 @@ class EpisodeRecord:
 
     @property
     def length(self) -> int:
-        return int(self.arrays["action"].shape[0])
+        return int(self.arrays["action"].shape[0]) if self.arrays else 0
 
 
 class CollectionPolicy(Protocol):
@@ -88,51 +90,80 @@ def _relative_motion(pose0: np.ndarray, pose1: np.ndarray) -> np.ndarray:
     return np.array([c * d[0] + s * d[1], -s * d[0] + c * d[1], dyaw], dtype=np.float32)
 
 
-def collect_episode(world, policy: CollectionPolicy, cfg: RiderConfig, config: EpisodeConfig, seed: int,
-                    max_steps: int, weights: tuple[float, float, float]) -> EpisodeRecord:
-    """Drive one episode and record it. Frames come from each step's outcome, so every frame
-    has its privileged labels (the reset frame, which has none, only chooses the first action)."""
-    from rider_bench.sim.episode import Episode
+class Collector:
+    """Drives episodes on random stretches of one world's route, reusing one simulator.
 
-    dt_units = np.array([cfg.max_speed, cfg.max_speed, cfg.max_omega]) / cfg.control_hz
+    Building the PyBullet scene is the slow part of a short episode (seconds), and only the
+    route differs between stretches, so one `Episode` is kept and its world's route swapped
+    before each `reset` (terrain and obstacles, which the scene is built from, are unchanged).
+    """
+
+    def __init__(self, world: World, cfg: RiderConfig, route_length: float, rng: np.random.Generator) -> None:
+        from rider_bench.sim.episode import Episode
+
+        self.world = world
+        self.cfg = cfg
+        self.route_length = route_length
+        self.rng = rng
+        self.config = EpisodeConfig(obs_hz=cfg.model_hz, control_hz=cfg.collect_control_hz,
+                                    max_speed=cfg.max_speed, max_omega=cfg.max_omega)
+        self.episode = Episode(world, self.config, seed=0)
+
+    def stretch(self) -> World:
+        """A random run of consecutive waypoints about `route_length` metres long."""
+        return world_for_segment(self.world, sample_segment(self.world.route, self.route_length, self.rng))
+
+    def collect(self, policy: CollectionPolicy, max_frames: int,
+                weights: tuple[float, float, float]) -> EpisodeRecord:
+        self.episode.world = self.stretch()
+        return record_episode(self.episode, policy, self.cfg, int(self.rng.integers(2**31 - 1)), max_frames,
+                              weights)
+
+    def close(self) -> None:
+        self.episode.close()
+
+
+def record_episode(episode, policy: CollectionPolicy, cfg: RiderConfig, seed: int, max_frames: int,
+                   weights: tuple[float, float, float]) -> EpisodeRecord:
+    """Drive one episode and record it. Frames come from each step's outcome, so every frame
+    has its privileged labels (the reset frame, which has none, only chooses the first action).
+    The policy chooses at frames; on ticks without a frame the last command is held."""
+    dt_units = np.array([cfg.max_speed, cfg.max_speed, cfg.max_omega]) / cfg.model_hz
     frames: dict[str, list] = {k: [] for k in FRAME_KEYS + LABEL_KEYS}
     poses: list[np.ndarray] = []
-    episode = Episode(world, config, seed=seed)
     reward_sum, reason = 0.0, "cut"
-    try:
-        task, obs = episode.reset()
-        policy.reset(task)
-        prev_remaining: float | None = None
-        start_remaining: float | None = None
-        last_remaining = 0.0
-        action = policy.act(obs)
-        for _ in range(max_steps):
-            v = float(np.clip(action.v, -cfg.reverse_fraction * cfg.max_speed, cfg.max_speed))
-            w = float(np.clip(action.omega, -cfg.max_omega, cfg.max_omega))
-            if frames["state"]:
-                frames["action"][-1] = normalise_action(v, w, cfg.max_speed, cfg.max_omega,
-                                                        cfg.reverse_fraction).numpy()
-            out = episode.step(Action(v, w))
-            priv = out.privileged
-            remaining = float(priv.route_remaining)
-            if prev_remaining is not None:
-                terms = reward_terms(prev_remaining, remaining, float(priv.heading_error),
-                                     np.asarray(priv.obstacle_distances, dtype=float))
-                reward_sum += terms.total(weights)
-            if start_remaining is None:
-                start_remaining = remaining
-            prev_remaining = last_remaining = remaining
-            if out.obs is not None:
-                _append_frame(frames, out.obs, priv, out.done and out.reason in FAILURE_STATES)
-                poses.append(np.asarray(priv.pose, dtype=np.float64))
-            if out.done:
-                reason = str(out.reason)
-                if out.obs is None and reason in FAILURE_STATES and frames["failure"]:
-                    frames["failure"][-1] = 1.0
-                break
-            action = policy.act(out.obs) if out.obs is not None else action
-    finally:
-        episode.close()
+    task, obs = episode.reset(seed=seed)
+    policy.reset(task)
+    prev_remaining: float | None = None
+    start_remaining: float | None = None
+    last_remaining = 0.0
+    action = policy.act(obs)
+    while len(frames["state"]) < max_frames:
+        v = float(np.clip(action.v, -cfg.reverse_fraction * cfg.max_speed, cfg.max_speed))
+        w = float(np.clip(action.omega, -cfg.max_omega, cfg.max_omega))
+        if frames["state"]:
+            frames["action"][-1] = normalise_action(v, w, cfg.max_speed, cfg.max_omega,
+                                                    cfg.reverse_fraction).numpy()
+        out = episode.step(Action(v, w))
+        priv = out.privileged
+        remaining = float(priv.route_remaining)
+        if prev_remaining is not None:
+            terms = reward_terms(prev_remaining, remaining, float(priv.heading_error),
+                                 np.asarray(priv.obstacle_distances, dtype=float))
+            reward_sum += terms.total(weights)
+        if start_remaining is None:
+            start_remaining = remaining
+        prev_remaining = last_remaining = remaining
+        if out.obs is not None:
+            _append_frame(frames, out.obs, priv, out.done and out.reason in FAILURE_STATES)
+            poses.append(np.asarray(priv.pose, dtype=np.float64))
+        if out.done:
+            reason = str(out.reason)
+            if out.obs is None and reason in FAILURE_STATES and frames["failure"]:
+                frames["failure"][-1] = np.float32(1.0)
+            break
+        if out.obs is not None:
+            action = policy.act(out.obs)
     n = len(frames["state"])
     motion = np.zeros((n, 3), dtype=np.float32)
     mask = np.zeros(n, dtype=np.float32)
@@ -141,7 +172,7 @@ def collect_episode(world, policy: CollectionPolicy, cfg: RiderConfig, config: E
         mask[t] = 1.0
     frames["motion"] = list(motion)
     frames["motion_mask"] = list(mask)
-    arrays = {k: np.stack(v) if n else np.zeros((0,)) for k, v in frames.items()}
+    arrays = {k: np.stack(v) for k, v in frames.items()} if n else {}
     progress = (start_remaining or 0.0) - last_remaining
     return EpisodeRecord(arrays=arrays, reason=reason, reward=reward_sum, progress=progress,
                          policy=policy.name)

@@ -2,7 +2,7 @@
 
 z comes from T_u when a frame arrives and from D_v between frames; the waypoint g is moved
 by the motion head between frames; the action is the actor's mean (deterministic). The model
-advances one D_v step per training control period (1 / cfg.control_hz), so the planner can act
+advances one D_v step per model period (1 / cfg.model_hz), so the planner can act
 faster than frames arrive and faster than it was trained (e.g. 45 Hz with frames at 8-10 Hz).
 """
 
@@ -37,7 +37,7 @@ class RiderPlanner:
         self._z: torch.Tensor | None = None
         self._waypoint = torch.zeros(2)
         self._last = torch.zeros(2)  # last normalised action
-        self._model_dt = 1.0 / self.cfg.control_hz
+        self._model_dt = 1.0 / self.cfg.model_hz
         self._pending = 0.0  # simulated seconds since the latent was last advanced
 
     def checkpoint_path(self) -> Path | None:

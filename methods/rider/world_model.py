@@ -17,7 +17,7 @@ from .latent import Gaussian
 
 def motion_scale(cfg: RiderConfig) -> torch.Tensor:
     """Physical size of one normalised motion unit: (m, m, rad) per control step at full command."""
-    dt = 1.0 / cfg.control_hz
+    dt = 1.0 / cfg.model_hz
     return torch.tensor([cfg.max_speed * dt, cfg.max_speed * dt, cfg.max_omega * dt])
 
 

@@ -181,7 +181,7 @@ def run(
                          checkpoint=checkpoint)
     console = _console()
     console.print(summary_table(summary))
-    console.print(f"results: {summary.db}")
+    console.print(f"results: {summary.db}   (tables: rider-bench table --db {summary.db})")
     if summary.errors:
         for key, message in summary.errors:
             typer.echo(f"harness error in {key.planner} trial {key.trial_index}: {message}", err=True)

@@ -49,11 +49,11 @@ class InfAction(_Faulty):
 
 
 class HugeAction(PurePursuitPlanner):
-    """Follows the route but asks for 1000x the speed limit: clamped and counted, not an error."""
+    """Follows the route but asks for ~1000x the speed limit: clamped and counted, not an error."""
 
     def act(self, obs: Observation | None) -> Action:
         a = super().act(obs)
-        return Action(a.v * 1000.0 + 1000.0, a.omega * 1000.0)
+        return Action(a.v * 1000.0 + 1000.0, a.omega)
 
 
 class HangInAct(_Faulty):
@@ -65,12 +65,12 @@ class HangInAct(_Faulty):
 
 
 class HangIgnoringAlarm(_Faulty):
-    """Blocks SIGALRM, then sleeps forever: only the parent's per-trial wall limit can end it."""
+    """Blocks SIGALRM, then sleeps forever in reset(): only the parent's per-trial wall limit
+    can end it (the episode checks its own trial limit between calls, which never comes)."""
 
-    def act(self, obs: Observation | None) -> Action:
+    def reset(self, task: Task, seed: int) -> None:
         signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGALRM})
         time.sleep(3600)
-        return Action(0.0, 0.0)
 
 
 class ExitInAct(_Faulty):

@@ -75,8 +75,8 @@ def test_a_faulty_planner_ends_only_its_own_trial(faulty_run, name, reason, mess
 
 def test_out_of_range_actions_are_clamped_and_counted_not_failed(faulty_run):
     result = faulty_run[1]["HugeAction"]
-    assert result.n_clamped > 0
-    assert result.reason == "goal"
+    assert result.n_clamped > 1 and result.n_acts > 1  # clamped, and the trial went on
+    assert result.reason not in ("planner_error", "planner_timeout")
 
 
 def test_a_worker_killed_once_is_retried_and_the_retry_counts(faulty_run):

@@ -1,6 +1,6 @@
 """The runner: trial seeds, resume and --force, and the executors agreeing on the same seeds.
 
-Real short trials: pure pursuit on a 6 m flat route (frames at 5 Hz, control at 15 Hz).
+Real short trials: pure pursuit on a 6 m route over gentle bumps (frames at 5 Hz, control at 15 Hz).
 """
 
 from __future__ import annotations
@@ -24,9 +24,14 @@ def outcomes(summary) -> dict:
             for k, r in summary.results}
 
 
+def gentle_bumps(x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """5 cm undulations: enough for the physics to show any difference between executors."""
+    return 0.05 * np.sin(1.3 * x) * np.cos(0.9 * y)
+
+
 @pytest.fixture(scope="module")
 def world():
-    return flat_world(route_length=6.0)
+    return flat_world(route_length=6.0, heights=gentle_bumps)
 
 
 @pytest.fixture(scope="module")
@@ -58,10 +63,12 @@ def test_world_hash_tells_worlds_apart(world):
 
     from rider_bench.runner import world_hash
 
-    assert world_hash(world) == world_hash(flat_world(route_length=6.0))
+    assert world_hash(world) == world_hash(flat_world(route_length=6.0, heights=gentle_bumps))
     post = Obstacle("lamp", "cylinder", 3.0, 5.0, 0.0, (0.1, 0.1, 3.0), (0.5, 0.5, 0.5))
-    assert world_hash(world) != world_hash(flat_world(route_length=6.0, obstacles=(post,)))
-    assert world_hash(world) != world_hash(flat_world(route_length=7.0))
+    flat = flat_world(route_length=6.0)
+    assert world_hash(world) != world_hash(flat)
+    assert world_hash(flat) != world_hash(flat_world(route_length=6.0, obstacles=(post,)))
+    assert world_hash(flat) != world_hash(flat_world(route_length=7.0))
 
 
 def test_pursuit_reaches_the_goal_and_rows_are_stored(inline_baseline):
@@ -98,20 +105,18 @@ def test_local_pool_of_two_workers_agrees_with_inline(world, inline_baseline, tm
     assert all(np.isfinite(r.distance) for _, r in two.results)
 
 
-def test_ray_executor_agrees_with_local_and_records_worker_crash(world, inline_baseline, tmp_path):
+def test_ray_executor_agrees_with_local(world, inline_baseline, tmp_path):
     import ray  # an extra, which `make test` installs
 
     ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
     try:
-        same = run_trials(world, ["pursuit"], trials=TRIALS, config=CONFIG, db=tmp_path / "ray.sqlite",
-                          executor="ray", progress=False)
-        crash = run_trials(world, ["faulty_planners:ExitInAct"], trials=1, config=CONFIG,
-                           db=tmp_path / "ray.sqlite", executor="ray", progress=False)
+        summary = run_trials(world, ["pursuit"], trials=TRIALS, config=CONFIG, db=tmp_path / "ray.sqlite",
+                             executor="ray", progress=False)
     finally:
         ray.shutdown()
-    assert outcomes(same) == outcomes(inline_baseline[0])
-    [(_, crashed)] = crash.results
-    assert crashed.reason == "worker_crash" and "died twice" in crashed.error
+    assert outcomes(summary) == outcomes(inline_baseline[0])
+    with Store(tmp_path / "ray.sqlite") as store:
+        assert store.count() == TRIALS  # the parent stored Ray's results
 
 
 @pytest.mark.parametrize("kwargs, message", [

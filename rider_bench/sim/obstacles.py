@@ -11,6 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from rider_bench.sim import kernels
 from rider_bench.sim.terrain import TerrainGrid
 from rider_bench.worlds.world import Obstacle
 
@@ -21,11 +22,14 @@ SINK = 0.05  # metres an obstacle's bottom sits below the ground at its centre (
 class RayHits:
     distance: np.ndarray  # (N,) metres, inf where no obstacle is hit
     obstacle: np.ndarray  # (N,) int index into the ObstacleSet, -1 where none
-    normal: np.ndarray  # (N, 3) world-frame unit normal at the hit (zeros where none)
+    normal: np.ndarray | None  # (N, 3) world-frame unit normal at the hit (zeros where none)
+    axis: np.ndarray | None = None  # (N,) hit face: 0/1 local x/y face or cylinder side, 2 top/bottom
 
 
 class ObstacleSet:
     """All obstacles of a world, vectorised."""
+
+    use_kernels = True  # False forces the numpy path (used to compare the two)
 
     def __init__(self, obstacles: tuple[Obstacle, ...], terrain: TerrainGrid) -> None:
         self.items = obstacles
@@ -77,15 +81,20 @@ class ObstacleSet:
         cyl = np.stack([self.x[idx] + dx / r * self.hx[idx], self.y[idx] + dy / r * self.hx[idx]], axis=1)
         return np.where(self.is_box[idx, None], box, cyl)
 
-    def cast(self, origin: np.ndarray, dirs: np.ndarray, max_range: float) -> RayHits:
-        """First obstacle hit along each unit ray from one origin, within max_range."""
+    def cast(self, origin: np.ndarray, dirs: np.ndarray, max_range: float, normals: bool = True) -> RayHits:
+        """First obstacle hit along each unit ray from one origin, within max_range.
+
+        normals=False skips the world normals (the compiled camera shader derives them from `axis`).
+        """
         n = dirs.shape[0]
         dist = np.full(n, np.inf, dtype=np.float64)
         which = np.full(n, -1, dtype=np.int64)
         normal = np.zeros((n, 3), dtype=np.float32)
         idx = self.near(float(origin[0]), float(origin[1]), max_range)
         if idx.size == 0 or n == 0:
-            return RayHits(dist, which, normal)
+            return RayHits(dist, which, normal, np.zeros(n, dtype=np.int64))
+        if kernels.AVAILABLE and self.use_kernels:
+            return self._cast_compiled(origin, dirs, max_range, idx, normals)
         # Cull ray/obstacle pairs with each obstacle's bounding sphere.
         zc = 0.5 * (self.z0[idx] + self.z1[idx])
         rad = np.hypot(self.radius[idx], 0.5 * (self.z1[idx] - self.z0[idx]))
@@ -125,6 +134,26 @@ class ObstacleSet:
         which[ri] = oi
         normal[ri] = self._normals(origin, dirs[ri], t, oi, ax)
         return RayHits(dist, which, normal)
+
+    def _cast_compiled(self, origin: np.ndarray, dirs: np.ndarray, max_range: float,
+                       idx: np.ndarray, normals: bool) -> RayHits:
+        n = dirs.shape[0]
+        ox, oy, oz = float(origin[0]), float(origin[1]), float(origin[2])
+        near = np.maximum(np.hypot(self.x[idx] - ox, self.y[idx] - oy) - self.radius[idx], 0.0)
+        order = np.argsort(near)
+        dist = np.empty(n)
+        which = np.empty(n, dtype=np.int64)
+        axis = np.empty(n, dtype=np.int64)
+        kernels.cast_obstacles(ox, oy, oz, np.ascontiguousarray(dirs, dtype=np.float64), float(max_range),
+                               idx[order].astype(np.int64), near[order], self.x, self.y, self.cos, self.sin,
+                               self.hx, self.hy, self.z0, self.z1, self.is_box, dist, which, axis)
+        if not normals:
+            return RayHits(dist, which, None, axis)
+        normal = np.zeros((n, 3), dtype=np.float32)
+        hit = which >= 0
+        if hit.any():
+            normal[hit] = self._normals(origin, dirs[hit], dist[hit], which[hit], axis[hit])
+        return RayHits(dist, which, normal, axis)
 
     def _normals(self, origin: np.ndarray, d: np.ndarray, t: np.ndarray, oi: np.ndarray,
                  axis: np.ndarray) -> np.ndarray:

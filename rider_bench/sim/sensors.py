@@ -26,7 +26,8 @@ from rider_bench.planner import (
     LIDAR_SHAPE,
     RobotState,
 )
-from rider_bench.sim.obstacles import ObstacleSet
+from rider_bench.sim import kernels
+from rider_bench.sim.obstacles import ObstacleSet, RayHits
 from rider_bench.sim.terrain import TerrainGrid
 
 SUN = np.array([0.4, 0.3, 0.866], dtype=np.float32) / np.linalg.norm([0.4, 0.3, 0.866])
@@ -81,8 +82,10 @@ class Scan:
     """Ray hits of one sensor in world frame."""
 
     distance: np.ndarray  # (N,) metres, inf where nothing was hit in range
-    points: np.ndarray  # (N, 3) world hit points (undefined where distance is inf)
+    points: np.ndarray | None  # (N, 3) world hit points (undefined where distance is inf)
     color: np.ndarray | None  # (N, 3) float shaded colour (camera only)
+    origin: np.ndarray | None = None  # (3,) world ray origin
+    dirs: np.ndarray | None = None  # (N, 3) world unit ray directions
 
 
 class RayCaster:
@@ -101,16 +104,15 @@ class RayCaster:
         origin = position + rot @ self.offset
         dirs = self.dirs_robot @ rot.T
         n = dirs.shape[0]
-        t_ground = np.full(n, np.inf)
-        # Rays that climb from above the highest nearby ground can never meet it.
-        top = self.terrain.local_max_height(origin[0], origin[1], self.max_range)
-        may_hit = (dirs[:, 2] < 0.0) | (origin[2] <= top)
-        rows = np.nonzero(may_hit)[0]
-        t_ground[rows] = self.terrain.raymarch(origin, dirs[rows], self.samples)
-        hits = self.obstacles.cast(origin, dirs, self.max_range)
+        t_ground = self.terrain.raymarch(origin, dirs, self.max_range)
+        hits = self.obstacles.cast(origin, dirs, self.max_range, normals=not (shade and kernels.AVAILABLE))
+        if shade and kernels.AVAILABLE:
+            return self._cast_compiled_shading(origin, dirs, t_ground, hits)
         obstacle_first = hits.distance < t_ground
         dist = np.minimum(hits.distance, t_ground)
         dist[dist > self.max_range] = np.inf
+        if not shade:
+            return Scan(dist, None, None, origin, dirs)
         points = origin[None, :] + dirs * np.where(np.isfinite(dist), dist, 0.0)[:, None]
         color = None
         if shade:
@@ -126,7 +128,20 @@ class RayCaster:
                 base = self.obstacles.color[hits.obstacle[obst]]
                 lit = AMBIENT + (1 - AMBIENT) * np.clip(hits.normal[obst] @ SUN, 0.0, 1.0)
                 color[obst] = base * lit[:, None]
-        return Scan(dist, points, color)
+        return Scan(dist, points, color, origin, dirs)
+
+
+    def _cast_compiled_shading(self, origin: np.ndarray, dirs: np.ndarray, t_ground: np.ndarray,
+                               hits: RayHits) -> Scan:
+        t, o = self.terrain, self.obstacles
+        n = dirs.shape[0]
+        dist = np.empty(n)
+        color = np.empty((n, 3), dtype=np.float32)
+        kernels.shade(float(origin[0]), float(origin[1]), float(origin[2]), dirs, t_ground, hits.distance,
+                      hits.obstacle, hits.axis, float(self.max_range), t.flat_terrain, t.flat_normals,
+                      t.class_colors, t.origin_x, t.origin_y, t.inv_resolution, t.rows, t.cols, o.x, o.y, o.cos,
+                      o.sin, o.z0, o.z1, o.is_box, o.color, SUN, AMBIENT, SKY, dist, color)
+        return Scan(dist, None, color, origin, dirs)
 
 
 def camera_rays(cfg: SensorConfig) -> tuple[np.ndarray, np.ndarray]:
@@ -187,6 +202,18 @@ class ElevationMapper:
         self.stamp = _shifted(self.stamp, shift, -np.inf)
         self.corner = self.corner + shift * self.res
 
+    def update_from_rays(self, origin: np.ndarray, dirs: np.ndarray, ranges: np.ndarray, max_range: float,
+                         time: float, x: float, y: float) -> None:
+        """Fuse returns given as rays and ranges (ranges >= max_range are no return)."""
+        if not kernels.AVAILABLE:
+            hit = ranges < max_range
+            self.update(origin[None, :] + dirs[hit] * ranges[hit, None], time, x, y)
+            return
+        self._recentre(x, y)
+        kernels.fuse_returns(float(origin[0]), float(origin[1]), float(origin[2]), dirs,
+                             ranges.astype(np.float64), float(max_range), float(self.corner[0]),
+                             float(self.corner[1]), self.res, self.height, self.stamp, float(time))
+
     def update(self, points: np.ndarray, time: float, x: float, y: float) -> None:
         self._recentre(x, y)
         ij = np.floor((points[:, :2] - self.corner) / self.res).astype(int)
@@ -241,6 +268,25 @@ class TrueState:
     angular_velocity: np.ndarray  # (3,) world
 
 
+class NoiseBank:
+    """Seeded standard-normal samples drawn once per trial; each frame reads a random window.
+
+    Drawing ~15,000 fresh normals per frame costs ~0.25 ms; a window into a 2**20 bank at a
+    seeded random offset costs a slice, and frames stay uncorrelated for practical purposes.
+    """
+
+    SIZE = 1 << 20
+
+    def __init__(self, rng: np.random.Generator) -> None:
+        self.rng = rng
+        self.bank = rng.standard_normal(self.SIZE, dtype=np.float32)
+
+    def normal(self, shape: tuple[int, ...]) -> np.ndarray:
+        n = int(np.prod(shape))
+        start = int(self.rng.integers(0, self.SIZE - n))
+        return self.bank[start:start + n].reshape(shape)
+
+
 class SensorSuite:
     """All sensors of the robot, one `frame()` per observation."""
 
@@ -248,6 +294,7 @@ class SensorSuite:
                  cfg: SensorConfig = SensorConfig()) -> None:
         self.cfg = cfg
         self.rng = rng
+        self.noise = NoiseBank(rng)
         cam_dirs, self.cam_cos = camera_rays(cfg)
         self.camera = RayCaster(terrain, obstacles, cam_dirs, cfg.camera_offset, cfg.camera_range,
                                 _march_samples(0.2, cfg.camera_range, 0.2, 0.04))
@@ -259,24 +306,23 @@ class SensorSuite:
         scan = self.camera.cast(s.position, s.rot, shade=True)
         cfg = self.cfg
         depth = np.where(np.isfinite(scan.distance), scan.distance * self.cam_cos, cfg.camera_range)
-        depth = depth + self.rng.normal(0.0, 1.0, depth.shape) * cfg.depth_noise * depth
+        depth = depth * (1.0 + self.noise.normal(depth.shape) * cfg.depth_noise)
         depth = np.clip(depth, 0.0, cfg.camera_range).astype(np.float32).reshape(CAMERA_SHAPE)
-        rgb = scan.color * 255.0 + self.rng.normal(0.0, cfg.rgb_noise, scan.color.shape)
+        rgb = scan.color * 255.0 + self.noise.normal(scan.color.shape) * cfg.rgb_noise
         rgb = np.clip(rgb, 0, 255).astype(np.uint8).reshape(CAMERA_SHAPE + (3,))
         return rgb, depth
 
     def lidar_scan(self, s: TrueState, time: float) -> np.ndarray:
         cfg = self.cfg
         scan = self.lidar.cast(s.position, s.rot, shade=False)
-        hit = np.isfinite(scan.distance)
-        noise = self.rng.normal(0.0, cfg.lidar_noise, scan.distance.shape)
-        ranges = np.where(hit, scan.distance + noise, cfg.lidar_range)
-        ranges = np.clip(ranges, 0.0, cfg.lidar_range).astype(np.float32)
+        noise = self.noise.normal(scan.distance.shape) * cfg.lidar_noise
+        # inf (no return) stays at the max range; noise never pushes a return past it.
+        ranges = np.minimum(scan.distance + noise, cfg.lidar_range)
+        np.maximum(ranges, 0.0, out=ranges)
+        ranges = ranges.astype(np.float32)
         # Noisy returns go into the map, as a real range sensor's would.
-        dirs = self.lidar.dirs_robot @ s.rot.T
-        origin = s.position + s.rot @ self.lidar.offset
-        pts = origin[None, :] + dirs[hit] * ranges[hit, None]
-        self.mapper.update(pts, time, float(s.position[0]), float(s.position[1]))
+        self.mapper.update_from_rays(scan.origin, scan.dirs, ranges, cfg.lidar_range, time,
+                                     float(s.position[0]), float(s.position[1]))
         return ranges.reshape(LIDAR_SHAPE)
 
     def elevation(self, s: TrueState, time: float, base_height: float) -> tuple[np.ndarray, np.ndarray]:

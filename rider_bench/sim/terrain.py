@@ -9,11 +9,15 @@ from __future__ import annotations
 
 import numpy as np
 
+from rider_bench.sim import kernels
 from rider_bench.worlds.world import World
 
 
 class TerrainGrid:
     """Vectorised nearest-cell lookups of height, terrain class and ground normal."""
+
+    KERNEL_STEP_CELLS = 1.0  # compiled march: one grid cell per step, then bisection
+    use_kernels = True  # False forces the numpy path (used to compare the two)
 
     def __init__(self, world: World) -> None:
         self.resolution = float(world.resolution)
@@ -67,33 +71,87 @@ class TerrainGrid:
                               max(ix - r, 0): max(min(ix + r + 1, self.cols), 1)]
         return float(window.max()) if window.size else self.max_height
 
-    def raymarch(self, origin: np.ndarray, dirs: np.ndarray, samples: np.ndarray) -> np.ndarray:
-        """Distance along each unit ray to its first ground crossing (inf where none).
+    def raymarch(self, origin: np.ndarray, dirs: np.ndarray, max_range: float,
+                 max_step_cells: float = 1.5) -> np.ndarray:
+        """Distance along each unit ray to its first ground crossing (inf where none in range).
 
-        `samples` are increasing distances at which the ray is tested against the ground;
-        the crossing is refined by linear interpolation between the last sample above the
-        ground and the first one below it.
+        Each ray is only marched over the stretch where it lies between the lowest and the
+        highest ground within `max_range` (elsewhere it cannot cross the ground), with samples
+        at most `max_step_cells` grid cells apart horizontally; rays are bucketed by how many
+        samples their stretch needs. The crossing is refined by bisection and interpolation.
         """
         n = dirs.shape[0]
+        result = np.full(n, np.inf, dtype=np.float64)
         if n == 0:
-            return np.empty(0, dtype=np.float32)
-        t = samples[None, :]
-        px = origin[0] + dirs[:, 0:1] * t
-        py = origin[1] + dirs[:, 1:2] * t
-        pz = origin[2] + dirs[:, 2:3] * t
-        gap = pz - self.flat_heights[self.flat_index(px, py)]  # > 0 above ground
+            return result
+        ox, oy, oz = float(origin[0]), float(origin[1]), float(origin[2])
+        lo, hi = self.local_height_range(ox, oy, max_range)
+        if kernels.AVAILABLE and self.use_kernels:
+            kernels.march_terrain(self.heights, self.origin_x, self.origin_y, self.inv_resolution, ox, oy, oz,
+                                  np.ascontiguousarray(dirs, dtype=np.float64), float(max_range), lo, hi,
+                                  self.KERNEL_STEP_CELLS, result)
+            return result
+        dz = dirs[:, 2]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            down = dz < -1e-9
+            up = dz > 1e-9
+            t_a = np.where(down, (oz - hi) / -dz, 0.0)
+            t_b = np.where(down, (oz - lo) / -dz, np.where(up, (hi - oz) / dz, max_range))
+        t_a = np.maximum(t_a, 0.0)
+        t_b = np.minimum(t_b, max_range)
+        if oz > hi:
+            t_b = np.where(down, t_b, -1.0)  # level or rising rays from above all ground
+        live = t_b > t_a
+        horizontal = np.hypot(dirs[:, 0], dirs[:, 1])
+        need = np.ceil((t_b - t_a) * horizontal / (max_step_cells * self.resolution)).astype(np.int64) + 2
+        for k in (6, 12, 24, 48, 96):
+            lo_k = 0 if k == 6 else k // 2
+            rows = np.nonzero(live & (need > lo_k) & ((need <= k) | (k == 96)))[0]
+            if rows.size:
+                result[rows] = self._march(origin, dirs[rows], t_a[rows], t_b[rows], k)
+        return result
+
+    def local_height_range(self, x: float, y: float, radius: float) -> tuple[float, float]:
+        r = int(np.ceil(radius * self.inv_resolution)) + 1
+        ix = int((x - self.origin_x) * self.inv_resolution)
+        iy = int((y - self.origin_y) * self.inv_resolution)
+        window = self.heights[max(iy - r, 0): max(min(iy + r + 1, self.rows), 1),
+                              max(ix - r, 0): max(min(ix + r + 1, self.cols), 1)]
+        if window.size == 0:
+            return self.min_height, self.max_height
+        return float(window.min()), float(window.max())
+
+    def _gap(self, origin: np.ndarray, d: np.ndarray, t: np.ndarray) -> np.ndarray:
+        """Height of ray points above the ground; d (n, 3), t (n, k) -> (n, k)."""
+        px = origin[0] + d[:, 0:1] * t
+        py = origin[1] + d[:, 1:2] * t
+        return origin[2] + d[:, 2:3] * t - self.flat_heights[self.flat_index(px, py)]
+
+    def _march(self, origin: np.ndarray, d: np.ndarray, t_a: np.ndarray, t_b: np.ndarray, k: int) -> np.ndarray:
+        n = d.shape[0]
+        u = np.linspace(0.0, 1.0, k)
+        t = t_a[:, None] + (t_b - t_a)[:, None] * u[None, :]
+        gap = self._gap(origin, d, t)
         below = gap <= 0.0
         first = below.argmax(axis=1)
         hit = below[np.arange(n), first]
-        result = np.full(n, np.inf, dtype=np.float32)
+        out = np.full(n, np.inf)
         rows = np.nonzero(hit)[0]
-        k = first[rows]
-        g1 = gap[rows, k]
-        kp = np.maximum(k - 1, 0)
-        g0 = gap[rows, kp]
-        t0 = samples[kp]
-        t1 = samples[k]
+        if rows.size == 0:
+            return out
+        j = first[rows]
+        at_start = j == 0
+        jp = np.maximum(j - 1, 0)
+        t0, t1 = t[rows, jp], t[rows, j]
+        g0, g1 = gap[rows, jp], gap[rows, j]
+        dr = d[rows]
+        for _ in range(2):  # bisection keeps the bracket [above, below]
+            tm = 0.5 * (t0 + t1)
+            gm = self._gap(origin, dr, tm[:, None])[:, 0]
+            above = gm > 0.0
+            t0, g0 = np.where(above, tm, t0), np.where(above, gm, g0)
+            t1, g1 = np.where(above, t1, tm), np.where(above, g1, gm)
         denom = np.where(g0 - g1 > 1e-9, g0 - g1, 1.0)
-        frac = np.where(k > 0, g0 / denom, 0.0)
-        result[rows] = t0 + (t1 - t0) * frac
-        return result
+        est = t0 + (t1 - t0) * np.clip(g0 / denom, 0.0, 1.0)
+        out[rows] = np.where(at_start, t[rows, 0], est)
+        return out

@@ -1,0 +1,269 @@
+"""Compiled ray-cast kernels (numba): the sensors' hot loops.
+
+A compiled loop can stop marching a ray at its first hit, which numpy cannot; this makes
+the camera and LiDAR about an order of magnitude cheaper (figures in docs/simulation.md).
+When numba is not installed, terrain.py and obstacles.py fall back to vectorised numpy.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+try:
+    from numba import njit
+
+    AVAILABLE = True
+except ImportError:  # pragma: no cover - exercised only without numba
+    AVAILABLE = False
+
+    def njit(*args, **kwargs):  # type: ignore[no-redef]
+        def wrap(f):
+            return f
+        return wrap
+
+
+@njit(cache=True, fastmath=True)
+def _ground(h, fx, fy):
+    """Bilinear height between cell centres (the heightfield's vertices); fx, fy in cell units."""
+    rows, cols = h.shape
+    gx = fx - 0.5
+    gy = fy - 0.5
+    ix = int(math.floor(gx))
+    iy = int(math.floor(gy))
+    if ix < 0:
+        ix, wx = 0, 0.0
+    elif ix > cols - 2:
+        ix, wx = cols - 2, 1.0
+    else:
+        wx = gx - ix
+    if iy < 0:
+        iy, wy = 0, 0.0
+    elif iy > rows - 2:
+        iy, wy = rows - 2, 1.0
+    else:
+        wy = gy - iy
+    a = h[iy, ix] + (h[iy, ix + 1] - h[iy, ix]) * wx
+    b = h[iy + 1, ix] + (h[iy + 1, ix + 1] - h[iy + 1, ix]) * wx
+    return a + (b - a) * wy
+
+
+@njit(cache=True, fastmath=True)
+def march_terrain(h, x0, y0, inv_res, ox, oy, oz, dirs, max_range, lo, hi, step_cells, out):
+    """First ground crossing along each unit ray (inf where none within max_range).
+
+    Rays are marched only where they lie between the lowest (lo) and highest (hi) nearby
+    ground, `step_cells` grid cells at a time horizontally, then refined by bisection.
+    """
+    for i in range(dirs.shape[0]):
+        out[i] = np.inf
+        dx, dy, dz = dirs[i, 0], dirs[i, 1], dirs[i, 2]
+        if dz < -1e-9:
+            ta = max((oz - hi) / -dz, 0.0)
+            tb = min((oz - lo) / -dz, max_range)
+        elif oz > hi:
+            continue
+        elif dz > 1e-9:
+            ta = 0.0
+            tb = min((hi - oz) / dz, max_range)
+        else:
+            ta = 0.0
+            tb = max_range
+        if tb < ta:
+            continue
+        fx0 = (ox - x0) * inv_res
+        fy0 = (oy - y0) * inv_res
+        fdx = dx * inv_res
+        fdy = dy * inv_res
+        horiz = math.sqrt(fdx * fdx + fdy * fdy)
+        dt = step_cells / max(horiz, 1e-6)
+        t0 = ta
+        g0 = oz + dz * t0 - _ground(h, fx0 + fdx * t0, fy0 + fdy * t0)
+        if g0 <= 0.0:
+            out[i] = t0
+            continue
+        t1 = t0
+        while t1 < tb:
+            t1 = min(t1 + dt, tb)
+            g1 = oz + dz * t1 - _ground(h, fx0 + fdx * t1, fy0 + fdy * t1)
+            if g1 <= 0.0:
+                for _ in range(4):
+                    tm = 0.5 * (t0 + t1)
+                    gm = oz + dz * tm - _ground(h, fx0 + fdx * tm, fy0 + fdy * tm)
+                    if gm > 0.0:
+                        t0, g0 = tm, gm
+                    else:
+                        t1, g1 = tm, gm
+                out[i] = t0 + (t1 - t0) * g0 / max(g0 - g1, 1e-12)
+                break
+            t0, g0 = t1, g1
+
+
+@njit(cache=True, fastmath=True)
+def cast_obstacles(ox, oy, oz, dirs, max_range, order, near, cx, cy, cs, sn, hx, hy, z0, z1, is_box,
+                   out_t, out_which, out_axis):
+    """Nearest obstacle hit per ray. `order` lists candidate obstacles by increasing `near`
+    (distance from the origin to their bounding circle), so a ray stops looking once the
+    next candidate is farther than its best hit."""
+    for i in range(dirs.shape[0]):
+        dx, dy, dz = dirs[i, 0], dirs[i, 1], dirs[i, 2]
+        best = max_range
+        which = -1
+        axis = 0
+        for jj in range(order.shape[0]):
+            if near[jj] > best:
+                break
+            j = order[jj]
+            if dz >= 0.0 and oz > z1[j]:
+                continue  # level or rising ray above the obstacle's top
+            rx, ry = ox - cx[j], oy - cy[j]
+            # Cheap 2D reject: the ray's ground track misses the bounding circle.
+            along = -(rx * dx + ry * dy)
+            h2 = dx * dx + dy * dy
+            perp2 = rx * rx + ry * ry - (along * along / h2 if h2 > 1e-12 else 0.0)
+            bound = hx[j] * hx[j] + hy[j] * hy[j] if is_box[j] else hx[j] * hx[j]
+            if perp2 > bound or (along < 0.0 and rx * rx + ry * ry > bound):
+                continue
+            lox = cs[j] * rx + sn[j] * ry
+            loy = -sn[j] * rx + cs[j] * ry
+            ldx = cs[j] * dx + sn[j] * dy
+            ldy = -sn[j] * dx + cs[j] * dy
+            loz = oz - z0[j]
+            top = z1[j] - z0[j]
+            t_in = -np.inf
+            t_out = np.inf
+            ax = 0
+            if is_box[j]:
+                ok = True
+                for k in range(3):
+                    if k == 0:
+                        o, d, lo_, hi_ = lox, ldx, -hx[j], hx[j]
+                    elif k == 1:
+                        o, d, lo_, hi_ = loy, ldy, -hy[j], hy[j]
+                    else:
+                        o, d, lo_, hi_ = loz, dz, 0.0, top
+                    if abs(d) < 1e-12:
+                        if o < lo_ or o > hi_:
+                            ok = False
+                            break
+                        continue
+                    a = (lo_ - o) / d
+                    b = (hi_ - o) / d
+                    if a > b:
+                        a, b = b, a
+                    if a > t_in:
+                        t_in = a
+                        ax = k
+                    if b < t_out:
+                        t_out = b
+                if not ok:
+                    continue
+            else:
+                r = hx[j]
+                a = ldx * ldx + ldy * ldy
+                b = lox * ldx + loy * ldy
+                c = lox * lox + loy * loy - r * r
+                if a < 1e-12:
+                    if c > 0.0:
+                        continue
+                else:
+                    disc = b * b - a * c
+                    if disc < 0.0:
+                        continue
+                    sq = math.sqrt(disc)
+                    t_in = (-b - sq) / a
+                    t_out = (-b + sq) / a
+                if abs(dz) < 1e-12:
+                    if loz < 0.0 or loz > top:
+                        continue
+                else:
+                    za = (0.0 - loz) / dz
+                    zb = (top - loz) / dz
+                    if za > zb:
+                        za, zb = zb, za
+                    if za > t_in:
+                        t_in = za
+                        ax = 2
+                    if zb < t_out:
+                        t_out = zb
+            if t_in <= t_out and t_out >= 0.0:
+                t = max(t_in, 0.0)
+                if t < best:
+                    best = t
+                    which = j
+                    axis = ax
+        if which >= 0:
+            out_t[i] = best
+            out_which[i] = which
+            out_axis[i] = axis
+        else:
+            out_t[i] = np.inf
+            out_which[i] = -1
+            out_axis[i] = 0
+
+
+@njit(cache=True, fastmath=True)
+def shade(ox, oy, oz, dirs, t_ground, t_obst, which, axis, max_range, flat_terrain, flat_normals, class_colors,
+          x0, y0, inv_res, rows, cols, cx, cy, cs, sn, z0, z1, is_box, obst_colors, sun, ambient, sky,
+          out_dist, out_color):
+    """Per ray: nearest of ground and obstacle hit, and its colour shaded by the normal (Lambert)."""
+    for i in range(dirs.shape[0]):
+        tg, to = t_ground[i], t_obst[i]
+        t = min(tg, to)
+        if not t <= max_range:
+            out_dist[i] = np.inf
+            out_color[i, 0], out_color[i, 1], out_color[i, 2] = sky[0], sky[1], sky[2]
+            continue
+        out_dist[i] = t
+        px, py, pz = ox + dirs[i, 0] * t, oy + dirs[i, 1] * t, oz + dirs[i, 2] * t
+        if to < tg:
+            j = which[i]
+            rx, ry = px - cx[j], py - cy[j]
+            lx, ly = cs[j] * rx + sn[j] * ry, -sn[j] * rx + cs[j] * ry
+            nlx, nly, nz = 0.0, 0.0, 0.0
+            if axis[i] == 2:
+                nz = 1.0 if pz > 0.5 * (z0[j] + z1[j]) else -1.0
+            elif is_box[j]:
+                if axis[i] == 0:
+                    nlx = 1.0 if lx > 0 else -1.0
+                else:
+                    nly = 1.0 if ly > 0 else -1.0
+            else:
+                r = max(math.sqrt(lx * lx + ly * ly), 1e-9)
+                nlx, nly = lx / r, ly / r
+            nx = cs[j] * nlx - sn[j] * nly
+            ny = sn[j] * nlx + cs[j] * nly
+            lit = ambient + (1.0 - ambient) * max(0.0, nx * sun[0] + ny * sun[1] + nz * sun[2])
+            for k in range(3):
+                out_color[i, k] = obst_colors[j, k] * lit
+        else:
+            ix = min(max(int((px - x0) * inv_res), 0), cols - 1)
+            iy = min(max(int((py - y0) * inv_res), 0), rows - 1)
+            cell = iy * cols + ix
+            n = flat_normals[cell]
+            lit = ambient + (1.0 - ambient) * max(0.0, n[0] * sun[0] + n[1] * sun[1] + n[2] * sun[2])
+            c = flat_terrain[cell]
+            for k in range(3):
+                out_color[i, k] = class_colors[c, k] * lit
+
+
+@njit(cache=True, fastmath=True)
+def fuse_returns(ox, oy, oz, dirs, ranges, max_range, corner_x, corner_y, res, height, stamp, time):
+    """Write LiDAR returns into a world-aligned grid: per cell the highest return of this frame
+    replaces what older frames left (cells this frame did not see keep their old value)."""
+    size = height.shape[0]
+    for i in range(dirs.shape[0]):
+        r = ranges[i]
+        if r >= max_range:
+            continue
+        px = ox + dirs[i, 0] * r
+        py = oy + dirs[i, 1] * r
+        pz = oz + dirs[i, 2] * r
+        ix = int(math.floor((px - corner_x) / res))
+        iy = int(math.floor((py - corner_y) / res))
+        if ix < 0 or iy < 0 or ix >= size or iy >= size:
+            continue
+        if stamp[iy, ix] != time or pz > height[iy, ix]:
+            height[iy, ix] = pz
+        stamp[iy, ix] = time

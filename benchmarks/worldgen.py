@@ -2,7 +2,8 @@
 
     .venv/bin/python benchmarks/worldgen.py [--repeats 3] [--json out.json]
 
-For each built-in world and section it prints the generation time (median of `repeats`), the
+For each built-in world and section it prints the generation time (median of `repeats`, wall
+and CPU seconds of this process: on a shared machine CPU time is the fairer figure), the
 route length and waypoint spacing, obstacle counts, how many thin obstacles (radius < 0.35 m)
 stand within 3 m of the straight legs, how much of the straight-line route is not drivable (what a
 planner that ignores obstacles, trenches and water would hit), and the length of the shortest
@@ -89,11 +90,12 @@ def main() -> None:
     for name in ("urban", "marsh"):
         spec = load_spec(name)
         for section in ("train", "eval"):
-            times = []
+            times, cpu = [], []
             for _ in range(args.repeats):
-                t0 = time.perf_counter()
+                t0, c0 = time.perf_counter(), time.process_time()
                 world = generate(spec, section)
                 times.append(time.perf_counter() - t0)
+                cpu.append(time.process_time() - c0)
             free = world_drivable(world, spec.route)
             seg = np.linalg.norm(np.diff(world.route, axis=0), axis=1)
             frac, stretches = straight_line_blocked(world, free)
@@ -103,6 +105,7 @@ def main() -> None:
                 "seed_used": world.seed,
                 "seed_declared": spec.sections[section].seed,
                 "gen_s_median": round(float(np.median(times)), 3),
+                "gen_cpu_s_median": round(float(np.median(cpu)), 3),
                 "route_m": round(world.route_length, 1),
                 "waypoints": len(world.route),
                 "spacing_m": [round(float(seg[:-1].min()), 1), round(float(seg[:-1].max()), 1)],

@@ -124,6 +124,16 @@ def _prepare_db(db: Path) -> Path:
     return db
 
 
+def _short_path(path: str | None) -> str:
+    """A path relative to the current directory when it lies below it."""
+    if path is None:
+        return "-"
+    try:
+        return str(Path(path).resolve().relative_to(Path.cwd()))
+    except ValueError:
+        return path
+
+
 def _split_names(text: str | None) -> list[str]:
     return [n.strip() for n in (text or "").split(",") if n.strip()]
 
@@ -203,13 +213,13 @@ def planners_cmd(as_json: bool = typer.Option(False, "--json", help="Print JSON,
         typer.echo(json.dumps([asdict(i) | {"available": is_available(i)} for i in infos], indent=2))
         return
     table = Table(title="planners (entry-point group rider_bench.planners)")
-    for column in ("name", "paper", "origin", "target", "checkpoint", "present", "status"):
-        table.add_column(column)
+    for column in ("name", "paper", "origin", "checkpoint", "present", "status"):  # targets: --json
+        table.add_column(column, overflow="fold")
     for i in infos:
         present = "-" if i.checkpoint_present is None else ("yes" if i.checkpoint_present else "no")
         status = "; ".join(i.notes) if i.notes else "ok"
         paper = "yes" if i.paper else ""
-        table.add_row(i.name, paper, i.origin, i.target, i.checkpoint or "-", present, status)
+        table.add_row(i.name, paper, i.origin, _short_path(i.checkpoint), present, status)
     _console().print(table)
 
 

@@ -7,12 +7,12 @@ import time
 
 import numpy as np
 import pybullet as p
+from rider_bench.worlds.testing import CLASS_INDEX, flat_world
+from rider_bench.worlds.world import Obstacle
 
 from rider_bench.planner import Action, Task
 from rider_bench.sim.episode import Episode, run_trial
 from rider_bench.trial import EpisodeConfig
-from rider_bench.worlds.testing import CLASS_INDEX, flat_world
-from rider_bench.worlds.world import Obstacle
 
 NO_JITTER = EpisodeConfig(start_jitter=0.0)
 
@@ -153,7 +153,7 @@ def test_planner_errors_end_the_trial_not_the_run():
 
 
 def test_same_seed_same_trial_and_jitter_moves_the_start():
-    world = flat_world(12.0)
+    world = flat_world(7.0)
     a = run_trial(world, ConstantPlanner(), EpisodeConfig(), seed=3)
     b = run_trial(world, ConstantPlanner(), EpisodeConfig(), seed=3)
     c = run_trial(world, ConstantPlanner(), EpisodeConfig(), seed=4)

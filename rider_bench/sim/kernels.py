@@ -204,9 +204,9 @@ def cast_obstacles(ox, oy, oz, dirs, max_range, order, near, cx, cy, cs, sn, hx,
 
 
 @njit(cache=True, fastmath=True)
-def shade(ox, oy, oz, dirs, t_ground, t_obst, which, axis, max_range, flat_terrain, flat_normals, class_colors,
-          x0, y0, inv_res, rows, cols, cx, cy, cs, sn, z0, z1, is_box, obst_colors, sun, ambient, sky,
-          out_dist, out_color):
+def shade(ox, oy, oz, dirs, t_ground, t_obst, which, axis, max_range, flat_terrain, flat_normals,
+          class_colors, x0, y0, inv_res, rows, cols, cx, cy, cs, sn, z0, z1, is_box, obst_colors, sun,
+          ambient, sky, out_dist, out_color):
     """Per ray: nearest of ground and obstacle hit, and its colour shaded by the normal (Lambert)."""
     for i in range(dirs.shape[0]):
         tg, to = t_ground[i], t_obst[i]

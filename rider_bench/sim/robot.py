@@ -126,6 +126,6 @@ class Robot:
             self.wheel_classes[k] = cls
             f_long, f_lat = wheel_force(self.tyres, self.surface_speed[k], v_long, v_lat, n_load,
                                         self.friction[cls], self.rolling[cls])
-            p.applyExternalForce(self.body, -1,
-                                 [f_long * ex + f_lat * tx, f_long * ey + f_lat * ty, f_long * ez + f_lat * tz],
-                                 [cx, cy, cz], p.WORLD_FRAME, physicsClientId=self.client)
+            force = [f_long * ex + f_lat * tx, f_long * ey + f_lat * ty, f_long * ez + f_lat * tz]
+            p.applyExternalForce(self.body, -1, force, [cx, cy, cz], p.WORLD_FRAME,
+                                 physicsClientId=self.client)

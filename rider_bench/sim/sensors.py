@@ -139,8 +139,8 @@ class RayCaster:
         color = np.empty((n, 3), dtype=np.float32)
         kernels.shade(float(origin[0]), float(origin[1]), float(origin[2]), dirs, t_ground, hits.distance,
                       hits.obstacle, hits.axis, float(self.max_range), t.flat_terrain, t.flat_normals,
-                      t.class_colors, t.origin_x, t.origin_y, t.inv_resolution, t.rows, t.cols, o.x, o.y, o.cos,
-                      o.sin, o.z0, o.z1, o.is_box, o.color, SUN, AMBIENT, SKY, dist, color)
+                      t.class_colors, t.origin_x, t.origin_y, t.inv_resolution, t.rows, t.cols, o.x, o.y,
+                      o.cos, o.sin, o.z0, o.z1, o.is_box, o.color, SUN, AMBIENT, SKY, dist, color)
         return Scan(dist, None, color, origin, dirs)
 
 
@@ -305,8 +305,9 @@ class SensorSuite:
     def rgbd(self, s: TrueState) -> tuple[np.ndarray, np.ndarray]:
         scan = self.camera.cast(s.position, s.rot, shade=True)
         cfg = self.cfg
-        depth = np.where(np.isfinite(scan.distance), scan.distance * self.cam_cos, cfg.camera_range)
-        depth = depth * (1.0 + self.noise.normal(depth.shape) * cfg.depth_noise)
+        hit = np.isfinite(scan.distance)
+        noisy = scan.distance * self.cam_cos * (1.0 + self.noise.normal(hit.shape) * cfg.depth_noise)
+        depth = np.where(hit, noisy, cfg.camera_range)
         depth = np.clip(depth, 0.0, cfg.camera_range).astype(np.float32).reshape(CAMERA_SHAPE)
         rgb = scan.color * 255.0 + self.noise.normal(scan.color.shape) * cfg.rgb_noise
         rgb = np.clip(rgb, 0, 255).astype(np.uint8).reshape(CAMERA_SHAPE + (3,))

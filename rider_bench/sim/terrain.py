@@ -86,6 +86,8 @@ class TerrainGrid:
             return result
         ox, oy, oz = float(origin[0]), float(origin[1]), float(origin[2])
         lo, hi = self.local_height_range(ox, oy, max_range)
+        # A margin so rays meeting perfectly flat ground (lo == hi) still get a bracket.
+        lo, hi = lo - 0.02, hi + 0.02
         if kernels.AVAILABLE and self.use_kernels:
             kernels.march_terrain(self.heights, self.origin_x, self.origin_y, self.inv_resolution, ox, oy, oz,
                                   np.ascontiguousarray(dirs, dtype=np.float64), float(max_range), lo, hi,
@@ -127,7 +129,8 @@ class TerrainGrid:
         py = origin[1] + d[:, 1:2] * t
         return origin[2] + d[:, 2:3] * t - self.flat_heights[self.flat_index(px, py)]
 
-    def _march(self, origin: np.ndarray, d: np.ndarray, t_a: np.ndarray, t_b: np.ndarray, k: int) -> np.ndarray:
+    def _march(self, origin: np.ndarray, d: np.ndarray, t_a: np.ndarray, t_b: np.ndarray,
+               k: int) -> np.ndarray:
         n = d.shape[0]
         u = np.linspace(0.0, 1.0, k)
         t = t_a[:, None] + (t_b - t_a)[:, None] * u[None, :]

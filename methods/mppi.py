@@ -32,8 +32,12 @@ class SamplerSettings:
     horizon: int = 30  # T control periods: 2 s at 15 Hz, 6 m at full speed, inside the 8 m map
     sigma_v: float = 1.0  # m/s noise std on the speed command: explores stop .. full speed in a few samples
     sigma_omega: float = 1.2  # rad/s noise std on the turn command: a swerve within one horizon
-    lambda_: float = 0.1  # temperature in cost units: a sample 0.3 worse keeps e^-3 of the weight
+    lambda_: float = 1.0  # temperature in cost units (cost-seconds): a sample 3 worse keeps e^-3 of the weight
+    control_cost_fraction: float = 0.02  # gamma / lambda: a light zero-control prior (measured, docs/mppi.md)
     min_speed: float = -1.0  # m/s; a little reverse lets the robot back out of a dead end
+    warmup_iterations: int = 10  # extra updates on the first frame: the plan starts from a standstill
+    bound_margin: float = 0.5  # samples may go this far past the limits (the model clamps them), so
+    # clipping at a limit does not drag the weighted mean of samples at full speed below it
 
 
 def _as_tensor(values: np.ndarray) -> torch.Tensor:
@@ -41,15 +45,24 @@ def _as_tensor(values: np.ndarray) -> torch.Tensor:
 
 
 class SeededMPPI(MPPI):
-    """pytorch-mppi's MPPI drawing its noise from its own generator instead of torch's global one.
+    """pytorch-mppi's MPPI with two settings the library does not expose.
 
-    The sampling scheme is the library's; only the random source changes, so a trial's seed
-    fixes its samples without touching global RNG state shared with other planners.
+    * Noise from the planner's own torch.Generator instead of torch's global one, so a trial's
+      seed fixes its samples without touching global RNG state shared with other planners.
+    * The control-cost term (lambda * u^T Sigma^-1 eps) scaled by `control_cost_fraction`,
+      Williams et al.'s gamma = lambda * (1 - alpha). At full weight it pulls the nominal speed
+      toward zero by a full U per update unless the state cost pushes back harder, which
+      at a temperature that keeps many samples in play it does not (docs/mppi.md).
+
+    The sampling and update scheme are the library's.
     """
 
-    def __init__(self, *args, generator: torch.Generator, **kwargs) -> None:
+    def __init__(self, *args, generator: torch.Generator, control_cost_fraction: float = 1.0,
+                 **kwargs) -> None:
         self.generator = generator
         super().__init__(*args, **kwargs)
+        full = self._compute_action_cost
+        self._compute_action_cost = lambda noise: control_cost_fraction * full(noise)
 
     def _sample_noise(self, shape):
         z = torch.randn(*shape, self.nu, device=self.d, dtype=self.dtype, generator=self.generator)
@@ -82,7 +95,8 @@ class MPPIPlanner:
     def reset(self, task: Task, seed: int) -> None:
         self._task = task
         s = self.sampler
-        self.model = SkidSteerModel(dt=task.control_dt)
+        self.model = SkidSteerModel(dt=task.control_dt, max_speed=task.max_speed, min_speed=s.min_speed,
+                                    max_omega=task.max_omega)
         self.cost = TrajectoryCost(weights=self.weights, model=self.model)
         generator = torch.Generator().manual_seed(int(seed))
         self._zero_cost = torch.zeros(s.num_samples)
@@ -94,15 +108,17 @@ class MPPIPlanner:
             num_samples=s.num_samples,
             horizon=s.horizon,
             lambda_=s.lambda_,
-            u_min=torch.tensor([s.min_speed, -task.max_omega]),
-            u_max=torch.tensor([task.max_speed, task.max_omega]),
+            u_min=torch.tensor([s.min_speed - s.bound_margin, -task.max_omega - s.bound_margin]),
+            u_max=torch.tensor([task.max_speed + s.bound_margin, task.max_omega + s.bound_margin]),
             U_init=torch.zeros(s.horizon, CONTROL_DIM),
             terminal_state_cost=self.cost,
             generator=generator,
+            control_cost_fraction=s.control_cost_fraction,
         )
         pose = np.asarray(task.start_pose, dtype=float)
         # Until the first frame: a local frame at the start pose, no map, aim at the first waypoint.
         self._state = torch.zeros(STATE_DIM)
+        self._warm_up = True
         self.cost.target = _as_tensor(_to_local(task.waypoints[min(1, len(task.waypoints) - 1)], pose))
 
     def act(self, obs: Observation | None) -> Action:
@@ -111,19 +127,24 @@ class MPPIPlanner:
         if obs is not None:
             self._start_frame(obs)
         self.cost.start = self._state[:3]
-        control = self._mppi.command(self._state[3:])
+        if self._warm_up:
+            # Refine the cold (all-zero) nominal plan before acting on it; no shift: no time passes.
+            for _ in range(self.sampler.warmup_iterations):
+                self._mppi.command(self._state[3:], shift_nominal_trajectory=False)
+            self._warm_up = False
+        control = self.model.command_for(self._mppi.command(self._state[3:]), self._state)
         # The command executes for one control period: the next tick starts where the model says.
         self._state = self.model.predict(self._state, control)
         return Action(v=float(control[0]), omega=float(control[1]))
 
     # ---- internals --------------------------------------------------------------------------
     def _start_frame(self, obs: Observation) -> None:
-        self.cost.cost_map = build_cost_map(obs.elevation, obs.elevation_known, self.weights)
         waypoint = np.asarray(obs.waypoint, dtype=float)
         goal = np.asarray(obs.goal, dtype=float)
         # The goal replaces the waypoint once it is the nearer one (last leg, or a shortcut at the end).
         target = goal if np.linalg.norm(goal) <= np.linalg.norm(waypoint) else waypoint
         self.cost.target = _as_tensor(target)
+        self.cost.cost_map = build_cost_map(obs.elevation, obs.elevation_known, self.weights, target)
         v = float(obs.state.linear_velocity[0])
         omega = float(obs.state.angular_velocity[2])
         self._state = torch.tensor([0.0, 0.0, 0.0, v, omega])

@@ -1,12 +1,15 @@
 """The two MPPI cost functions and the per-frame cost map they read.
 
 Once per sensor frame the robot-centric elevation grid (32 x 32 cells of 0.5 m, rows along
-+x forward, columns along +y left) becomes one combined cost map on a 4x finer grid: a
-lethal layer where the ground rises by more than a step or a slope limit (obstacles show up
-as tall cells), a distance field to those cells for the footprint and the repulsion, a
-roughness layer and an unknown-cell layer. Every sampled state then costs one integer
-gather per footprint circle, so the map never slows the sampler down.
++x forward, columns along +y left) becomes two lookup tables on a 4x finer grid:
 
+* the body cost: a lethal layer where the ground rises by more than a step or a slope limit
+  (obstacles show up as tall cells), a distance field to those cells for the footprint and
+  the repulsion, a roughness, slope and unknown-cell layer; per heading bin, the worst of it
+  under the footprint's circles;
+* the cost-to-go: free-space distance from each cell to the target (mppi_cost_to_go).
+
+Every sampled state then costs two integer gathers, so the map never slows the sampler down.
 MPPI-S and MPPI-G share everything here except the numbers in :class:`CostWeights`.
 """
 
@@ -16,6 +19,7 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 import torch
+from rider_bench.methods.mppi_cost_to_go import cost_to_go
 from rider_bench.methods.mppi_model import SkidSteerModel
 from scipy import ndimage
 
@@ -30,13 +34,18 @@ HEADING_BINS = 16  # footprint lookup table per 22.5 deg of heading: under 7 cm 
 HALF_EXTENT = (ELEVATION_SHAPE[0] * ELEVATION_RESOLUTION / 2, ELEVATION_SHAPE[1] * ELEVATION_RESOLUTION / 2)
 
 # ---- What counts as untraversable (shared by both variants: it is a property of the robot) --
-MAX_STEP_M = 0.20  # a cell higher than a neighbour by this is an obstacle or a ledge the wheels cannot climb
-MAX_SLOPE = 0.60  # rise over run (31 deg); steeper ground risks the 45 deg flip limit once pitched on bumps
+MAX_STEP_M = 0.25  # a cell this far above a neighbour is an obstacle or a ledge (wheel radius 0.3 m)
+MAX_SLOPE = 0.50  # rise over a 1 m run (27 deg): steeper risks the 45 deg flip limit on bumps
 NO_OBSTACLE_DISTANCE_M = 99.0  # distance-field value when the frame shows no lethal cell at all
 
-# ---- Robot footprint (the benchmark base, 0.99 m x 0.67 m) covered by three circles --------
-FOOTPRINT_RADIUS_M = 0.36  # half the width plus a little for the wheel bulge
-FOOTPRINT_OFFSETS_M = (-0.31, 0.0, 0.31)  # circle centres along the body axis: rear, middle, front
+# ---- Robot footprint: the simulated base's collision box, 1.5 m x 1.38 m, covered by four circles,
+# one per quadrant, each through the body centre's corner point, so the union holds the box and
+# pokes out at most 0.14 m (mid-edges).
+BODY_LENGTH_M = 1.5
+BODY_WIDTH_M = 1.38
+FOOTPRINT_CIRCLES_M = tuple((sx * BODY_LENGTH_M / 4, sy * BODY_WIDTH_M / 4)
+                            for sx in (1, -1) for sy in (1, -1))
+FOOTPRINT_RADIUS_M = float(np.hypot(BODY_LENGTH_M / 4, BODY_WIDTH_M / 4))  # 0.51 m
 
 # ---- Cost units: per-step costs are rates multiplied by the control period (cost-seconds) ---
 LETHAL_COST = 1000.0  # per second with the footprint on a lethal cell: dwarfs every other term
@@ -54,9 +63,8 @@ class CostWeights:
     unknown_weight: float  # cost per second on cells no LiDAR return fell in (shadows, far field)
     target_speed: float  # m/s the speed term aims at
     speed_weight: float  # cost per second per (m/s)^2 off the target speed
-    progress_weight: float  # cost per second per metre of distance left to the target
+    progress_weight: float  # cost per second per metre of free-space distance left to the target
     terminal_weight: float  # cost per metre left to the target at the horizon's end
-    heading_weight: float  # cost per second of (1 - cos heading error to the target)
     turn_weight: float  # cost per second per (rad/s)^2 of turning: smooth paths
 
     def as_dict(self) -> dict:
@@ -66,7 +74,7 @@ class CostWeights:
 # MPPI-S: highly conservative obstacle avoidance (the paper's "S").
 MPPI_S = CostWeights(
     inflation_m=0.40,  # keeps 0.4 m of air between the body and anything lethal
-    repulsion_weight=10.0,  # strong: a second at the inflated edge costs 10, a second stopped 1.1
+    repulsion_weight=10.0,  # strong: a second at the inflated edge costs about a second stood still
     repulsion_range_m=1.0,  # pushes the path up to 1 m beyond the inflated edge: wide detours
     roughness_weight=30.0,  # bumpy cells (10 cm std) cost 3 per second: prefers smooth ground
     slope_weight=4.0,  # prefers flat ground over climbs that stay below the lethal slope
@@ -75,7 +83,6 @@ MPPI_S = CostWeights(
     speed_weight=5.0,  # holds ~1.5 m/s against the progress pull (equilibrium 1.65 m/s, docs/mppi.md)
     progress_weight=0.5,  # steady but gentle pull toward the waypoint
     terminal_weight=1.0,  # the horizon's end should be nearer the waypoint
-    heading_weight=1.0,  # keeps facing the waypoint when nothing is in the way
     turn_weight=0.2,  # damps MPPI's jitter in omega
 )
 
@@ -88,36 +95,44 @@ MPPI_G = CostWeights(
     slope_weight=0.0,
     unknown_weight=0.0,  # drives into unseen ground
     target_speed=3.0,  # full speed, the paper's cap
-    speed_weight=2.0,  # anything slower than full speed is paid for
-    progress_weight=3.0,  # strong pull: distance left is what minimum time means
-    terminal_weight=6.0,
-    heading_weight=1.0,  # same facing term as MPPI-S
+    speed_weight=3.0,  # anything slower than full speed is paid for
+    progress_weight=1.0,  # twice MPPI-S's pull: distance left is what minimum time means
+    terminal_weight=2.0,  # twice MPPI-S's: where the horizon ends matters as much as the way there
     turn_weight=0.2,  # same smoothing as MPPI-S
 )
 
 
 @dataclass
 class CostMap:
-    """A frame's combined map: body cost per second by (heading bin, row, col), flattened for gather."""
+    """A frame's lookup tables: body cost per second by (heading, row, col), metres to go by (row, col)."""
 
     values: torch.Tensor  # (HEADING_BINS * PADDED_SHAPE[0] * PADDED_SHAPE[1],) float32, flattened
+    to_go: torch.Tensor  # (PADDED_SHAPE[0] * PADDED_SHAPE[1],) float32 metres to the target, flattened
     lethal: np.ndarray  # ELEVATION_SHAPE bool, kept for tests and debugging
     clearance: np.ndarray  # FINE_SHAPE float, metres from each fine cell to the nearest lethal cell
 
 
 def lethal_cells(elevation: np.ndarray, known: np.ndarray) -> np.ndarray:
-    """Known cells that rise more than MAX_STEP_M above a known neighbour, or lie on too steep a slope.
+    """Known cells that rise more than MAX_STEP_M above a known neighbour (a step) or more than
+    MAX_SLOPE x 1 m above a known cell two cells away (a slope too steep over a 1 m run).
 
-    Only the higher side of a step is marked, so an obstacle's footprint is not grown by a cell.
+    Only the higher side is marked, so an obstacle's footprint is not grown by a cell and the
+    bottom of a trench stays free while its rims are lethal.
     """
     h = np.asarray(elevation, dtype=np.float64)
     known = np.asarray(known, dtype=bool)
-    ring = np.ones((3, 3), dtype=bool)
-    ring[1, 1] = False
-    lowest_neighbour = ndimage.minimum_filter(np.where(known, h, np.inf), footprint=ring, mode="constant",
-                                              cval=np.inf)
-    step = np.where(np.isfinite(lowest_neighbour), h - lowest_neighbour, 0.0)
-    return known & ((step > MAX_STEP_M) | (slope_of(h, known) > MAX_SLOPE))
+    masked = np.where(known, h, np.inf)
+    step_rise = h - _lowest_on_ring(masked, 1)
+    slope_rise = h - _lowest_on_ring(masked, 2)
+    return known & ((step_rise > MAX_STEP_M) | (slope_rise > MAX_SLOPE * 2 * ELEVATION_RESOLUTION))
+
+
+def _lowest_on_ring(masked: np.ndarray, radius: int) -> np.ndarray:
+    """Lowest value on the square ring `radius` cells out (inf where none is known)."""
+    size = 2 * radius + 1
+    ring = np.ones((size, size), dtype=bool)
+    ring[1:-1, 1:-1] = False
+    return ndimage.minimum_filter(masked, footprint=ring, mode="constant", cval=np.inf)
 
 
 def slope_of(h: np.ndarray, known: np.ndarray) -> np.ndarray:
@@ -142,7 +157,8 @@ def roughness_of(h: np.ndarray, known: np.ndarray) -> np.ndarray:
     return np.where(known, np.sqrt(np.maximum(mean_sq - mean * mean, 0.0)), 0.0)
 
 
-def build_cost_map(elevation: np.ndarray, known: np.ndarray, weights: CostWeights) -> CostMap:
+def build_cost_map(elevation: np.ndarray, known: np.ndarray, weights: CostWeights,
+                   target: np.ndarray) -> CostMap:
     """Everything in the cost that depends on the frame's map, as one footprint-aware lookup table.
 
     First a point cost on the fine grid (lethal within the inflated footprint radius of a
@@ -177,7 +193,26 @@ def build_cost_map(elevation: np.ndarray, known: np.ndarray, weights: CostWeight
     point = np.full(PADDED_SHAPE, weights.unknown_weight, dtype=np.float32)  # off the map is unseen ground
     point[1:-1, 1:-1] = cost
     body = footprint_max(point)
-    return CostMap(values=torch.from_numpy(body.reshape(-1)), lethal=lethal, clearance=clearance)
+
+    # Cells the body centre cannot occupy, for the cost-to-go: within half the body width
+    # (plus inflation) of a lethal cell; the clearance at a coarse centre is the least of the
+    # four fine cells around it.
+    centre_clearance = clearance.reshape(ELEVATION_SHAPE[0], FINE_FACTOR, ELEVATION_SHAPE[1], FINE_FACTOR)
+    mid = slice(FINE_FACTOR // 2 - 1, FINE_FACTOR // 2 + 1)
+    blocked = centre_clearance[:, mid, :, mid].min(axis=(1, 3)) < 0.5 * BODY_WIDTH_M + weights.inflation_m
+    to_go = np.pad(_interpolate_fine(cost_to_go(blocked, np.asarray(target, dtype=float))), 1, mode="edge")
+    return CostMap(values=torch.from_numpy(body.reshape(-1)),
+                   to_go=torch.from_numpy(to_go.astype(np.float32).reshape(-1)), lethal=lethal,
+                   clearance=clearance)
+
+
+def _interpolate_fine(coarse: np.ndarray) -> np.ndarray:
+    """Elevation-grid values -> fine grid by bilinear interpolation between cell centres."""
+    rows, cols = FINE_SHAPE
+    ri = (np.arange(rows) + 0.5) / FINE_FACTOR - 0.5
+    ci = (np.arange(cols) + 0.5) / FINE_FACTOR - 0.5
+    grid = np.meshgrid(ri, ci, indexing="ij")
+    return ndimage.map_coordinates(coarse, grid, order=1, mode="nearest")
 
 
 def _upsample(coarse: np.ndarray) -> np.ndarray:
@@ -186,36 +221,35 @@ def _upsample(coarse: np.ndarray) -> np.ndarray:
 
 
 def footprint_max(point: np.ndarray) -> np.ndarray:
-    """(HEADING_BINS, *PADDED_SHAPE): worst point cost under the circles of a body centred in each cell."""
-    reach = int(np.ceil(max(abs(d) for d in FOOTPRINT_OFFSETS_M) / FINE_RESOLUTION)) + 1
+    """(HEADING_BINS, *PADDED_SHAPE) worst point cost under the circles of a body centred in each cell."""
+    reach = int(np.ceil(max(np.hypot(dx, dy) for dx, dy in FOOTPRINT_CIRCLES_M) / FINE_RESOLUTION)) + 1
     edged = np.pad(point, reach, mode="edge")  # beyond the ring stays "off the map"
     rows, cols = point.shape
-    out = np.empty((HEADING_BINS, rows, cols), dtype=np.float32)
+    out = np.full((HEADING_BINS, rows, cols), -np.inf, dtype=np.float32)
     half = HEADING_BINS // 2
     for b in range(half):
-        heading = b * 2.0 * np.pi / HEADING_BINS
-        np.copyto(out[b], point)
-        for d in FOOTPRINT_OFFSETS_M:
-            if d == 0.0:
-                continue  # the centre circle is `point` itself
-            di = int(round(d * np.cos(heading) / FINE_RESOLUTION))
-            dj = int(round(d * np.sin(heading) / FINE_RESOLUTION))
+        c, s = np.cos(b * 2.0 * np.pi / HEADING_BINS), np.sin(b * 2.0 * np.pi / HEADING_BINS)
+        for dx, dy in FOOTPRINT_CIRCLES_M:
+            di = int(round((c * dx - s * dy) / FINE_RESOLUTION))  # robot-frame offset rotated to the heading
+            dj = int(round((s * dx + c * dy) / FINE_RESOLUTION))
             np.maximum(out[b], edged[reach + di:reach + di + rows, reach + dj:reach + dj + cols], out=out[b])
     # The circles sit symmetrically about the centre, so the opposite heading covers the same cells.
     out[half:] = out[:half]
     return out
 
 
-def map_lookup(values: torch.Tensor, x: torch.Tensor, y: torch.Tensor, yaw: torch.Tensor) -> torch.Tensor:
-    """Cost per second of the body at local-frame poses: one gather; off-map points read the border ring."""
+def map_lookup(cost_map: CostMap, x: torch.Tensor, y: torch.Tensor,
+               yaw: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    """Body cost per second and metres to go at local-frame poses; off-map points read the border ring."""
     rows, cols = PADDED_SHAPE
-    # Row/col of the padded grid (+1 for the ring); truncation equals floor after clamping at 0.
     scale = 1.0 / FINE_RESOLUTION
+    # Row/col of the padded grid (+1 for the ring); truncation equals floor after clamping at 0.
     row = (x * scale + (HALF_EXTENT[0] * scale + 1.0)).clamp_(0, rows - 1).trunc_()
     col = (y * scale + (HALF_EXTENT[1] * scale + 1.0)).clamp_(0, cols - 1).trunc_()
+    cell = row.mul_(cols).add_(col)  # exact in float32: far below 2**24
     heading = (yaw * (HEADING_BINS / (2.0 * np.pi)) + 0.5).floor_().remainder_(HEADING_BINS)
-    index = heading.mul_(rows).add_(row).mul_(cols).add_(col)  # exact in float32: below 2**24
-    return values.take(index.long())
+    body = cost_map.values.take(heading.mul_(rows * cols).add_(cell).long())
+    return body, cost_map.to_go.take(cell.long())
 
 
 @dataclass
@@ -229,28 +263,23 @@ class TrajectoryCost:
     weights: CostWeights
     model: SkidSteerModel
     cost_map: CostMap | None = None
-    target: torch.Tensor | None = None  # (2,) local-frame point the robot should make progress to
+    target: torch.Tensor | None = None  # (2,) local-frame target; used as the crow flies until a map exists
     start: torch.Tensor = field(default_factory=lambda: torch.zeros(3))  # (x, y, yaw) of the rollouts' start
 
     def __call__(self, states: torch.Tensor, actions: torch.Tensor) -> torch.Tensor:
         """(1, K, T, 2) velocity sequences and (1, K, T, 2) commands -> (K,) costs."""
         velocities = states[0]
-        x, y, yaw, cos, sin = self.model.integrate_pose(self.start, velocities)
+        x, y, yaw, _, _ = self.model.integrate_pose(self.start, velocities)
         v, omega = velocities.unbind(-1)
         w = self.weights
         rate = (v - w.target_speed).square_().mul_(w.speed_weight)
         rate.add_(omega.square(), alpha=w.turn_weight)
         if self.cost_map is not None:
-            rate.add_(map_lookup(self.cost_map.values, x, y, yaw))
-        terminal = 0.0
-        if self.target is not None:
-            dx = self.target[0] - x
-            dy = self.target[1] - y
-            distance = torch.hypot(dx, dy)
-            rate.add_(distance, alpha=w.progress_weight)
-            if w.heading_weight > 0.0:
-                # 1 - cos(heading error) between the direction of travel and the bearing to the target.
-                facing = (dx * cos + dy * sin).div_(distance.clamp(min=1e-3))
-                rate.add_(1.0 - facing, alpha=w.heading_weight)
-            terminal = w.terminal_weight * distance[:, -1]
-        return self.model.dt * rate.sum(dim=-1) + terminal
+            body, to_go = map_lookup(self.cost_map, x, y, yaw)
+            rate.add_(body)
+        elif self.target is not None:
+            to_go = torch.hypot(self.target[0] - x, self.target[1] - y)
+        else:
+            return self.model.dt * rate.sum(dim=-1)
+        rate.add_(to_go, alpha=w.progress_weight)
+        return self.model.dt * rate.sum(dim=-1) + w.terminal_weight * to_go[:, -1]

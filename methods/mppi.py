@@ -32,7 +32,7 @@ class SamplerSettings:
     horizon: int = 30  # T control periods: 2 s at 15 Hz, 6 m at full speed, inside the 8 m map
     sigma_v: float = 1.0  # m/s noise std on the speed command: explores stop .. full speed in a few samples
     sigma_omega: float = 1.2  # rad/s noise std on the turn command: a swerve within one horizon
-    lambda_: float = 1.0  # temperature in cost units (cost-seconds): a sample 3 worse keeps e^-3 of the weight
+    lambda_: float = 1.0  # temperature (cost-seconds): a sample 3 worse keeps e^-3 of the weight
     control_cost_fraction: float = 0.02  # gamma / lambda: a light zero-control prior (measured, docs/mppi.md)
     min_speed: float = -1.0  # m/s; a little reverse lets the robot back out of a dead end
     warmup_iterations: int = 10  # extra updates on the first frame: the plan starts from a standstill

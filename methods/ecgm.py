@@ -22,7 +22,14 @@ from typing import ClassVar
 import numpy as np
 from rider_bench.methods.lfd_model import CHECKPOINT_DIR, LinearBehaviour, load_checkpoint, save_checkpoint
 from rider_bench.methods.terrain_features import FEATURE_MODALITY, FEATURE_NAMES, MODALITIES, FeatureExtractor
-from rider_bench.methods.tral import budget_plan, clip_command, fit_expected_behaviour, print_modality_weights
+from rider_bench.methods.tral import (
+    EXPECTED_NAMES,
+    budget_plan,
+    clip_command,
+    expected_input,
+    fit_expected_behaviour,
+    print_modality_weights,
+)
 
 from rider_bench.planner import Action, Observation, Task
 
@@ -98,7 +105,7 @@ class ECGMPlanner:
         self._checkpoint: Path | None = Path(checkpoint) if checkpoint is not None else DEFAULT_CHECKPOINT
         if expected is None:
             models, self.meta = load_checkpoint(self._checkpoint, "ecgm", ("expected", "offset"),
-                                                {"expected": FEATURE_NAMES, "offset": OFFSET_NAMES})
+                                                {"expected": EXPECTED_NAMES, "offset": OFFSET_NAMES})
             expected, offset = models["expected"], models["offset"]
         else:
             self._checkpoint = None
@@ -119,7 +126,7 @@ class ECGMPlanner:
 
     def reset(self, task: Task, seed: int) -> None:
         self._task = task
-        self.extractor.reset(task.obs_hz)
+        self.extractor.reset(task.obs_hz, task)
         self._last = Action(0.0, 0.0)
         self._pending = None
 
@@ -135,7 +142,7 @@ class ECGMPlanner:
             self.recording.command.append(c)
             self.recording.executed.append(executed)
         x = self.extractor.features(obs, self._last)
-        e = self.expected.predict(x[None])[0]
+        e = self.expected.predict(expected_input(x)[None])[0]
         xo = offset_features(x, e)[0]
         o = self.offset.predict(xo[None])[0] if self.offset is not None else np.zeros(2)
         o = np.clip(o, [-self.cfg.max_offset_v, -self.cfg.max_offset_omega],

@@ -36,7 +36,7 @@ class FrameTap:
         self._last = Action(0.0, 0.0)
 
     def reset(self, task: Task, seed: int) -> None:
-        self.extractor.reset(task.obs_hz)
+        self.extractor.reset(task.obs_hz, task)
         self._last = Action(0.0, 0.0)
         self.planner.reset(task, seed)
 

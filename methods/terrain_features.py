@@ -8,7 +8,11 @@ Each feature belongs to one modality (the unit the group-sparsity norm switches 
 * elevation: from the robot-centric LiDAR grid ahead: step height, slopes, roughness, nearest tall
   obstacle per side, nearest trench
 * imu: roll, pitch, body velocities, acceleration (IMU and wheel odometry, as measured)
-* goal: distance and bearing of the next waypoint and of the goal (what makes the route followable)
+* goal: distance and bearing of the next waypoint and of the goal, and of points 3 m and 6 m ahead
+  along the route polyline (Task.waypoints) from the robot's odometry pose, its cross-track offset,
+  heading error and the turn ahead (what makes the route followable by a linear model: the bearing
+  to a waypoint swings wildly as the robot passes it, the bearing to a point ahead on the route does
+  not)
 * history: proprioceptive history over the last second: speed and yaw-rate trends and slip, i.e.
   commanded minus measured velocity
 
@@ -28,10 +32,11 @@ from rider_bench.planner import (
     ELEVATION_SHAPE,
     Action,
     Observation,
+    Task,
 )
 
 MODALITIES: tuple[str, ...] = ("colour", "texture", "depth", "elevation", "imu", "goal", "history")
-FEATURES_VERSION = 1
+FEATURES_VERSION = 2
 
 # (name, modality) in vector order.
 _SPEC: tuple[tuple[str, str], ...] = (
@@ -73,6 +78,11 @@ _SPEC: tuple[tuple[str, str], ...] = (
     ("waypoint_bearing_clipped", "goal"),
     ("goal_distance", "goal"),
     ("goal_bearing", "goal"),
+    ("route_bearing_3m", "goal"),
+    ("route_bearing_6m", "goal"),
+    ("route_cross_track", "goal"),
+    ("route_heading_error", "goal"),
+    ("route_turn_ahead", "goal"),
     ("speed_mean_1s", "history"),
     ("speed_std_1s", "history"),
     ("speed_trend_1s", "history"),
@@ -186,6 +196,57 @@ def _goal_features(obs: Observation) -> list[float]:
             float(np.arctan2(gy, gx))]
 
 
+class RouteTracker:
+    """The robot's progress along the route polyline, from its (noisy) odometry pose."""
+
+    def __init__(self, points: np.ndarray) -> None:
+        self.points = np.asarray(points, dtype=np.float64).reshape(-1, 2)
+        if len(self.points) < 2:
+            self.points = np.vstack([self.points, self.points + [1e-3, 0.0]])[:2]
+        self.seg = np.diff(self.points, axis=0)
+        self.seg_len = np.maximum(np.linalg.norm(self.seg, axis=1), 1e-9)
+        self.cum = np.r_[0.0, np.cumsum(self.seg_len)]
+        self.segment = 0
+
+    def project(self, p: np.ndarray) -> tuple[float, float]:
+        """(arc length, signed lateral offset, left > 0), searching a few segments ahead only."""
+        lo, hi = max(self.segment - 1, 0), min(self.segment + 3, len(self.seg))
+        rel = p - self.points[lo:hi]
+        t = np.clip(np.sum(rel * self.seg[lo:hi], axis=1) / self.seg_len[lo:hi] ** 2, 0.0, 1.0)
+        off = rel - t[:, None] * self.seg[lo:hi]
+        k = int(np.argmin(np.sum(off * off, axis=1)))
+        self.segment = lo + k
+        d = self.seg[self.segment] / self.seg_len[self.segment]
+        o = off[k]
+        arc = float(self.cum[self.segment] + t[k] * self.seg_len[self.segment])
+        return arc, float(d[0] * o[1] - d[1] * o[0])
+
+    def point_at(self, s: float) -> np.ndarray:
+        s = float(np.clip(s, 0.0, self.cum[-1]))
+        k = int(np.clip(np.searchsorted(self.cum, s, side="right") - 1, 0, len(self.seg) - 1))
+        return self.points[k] + (s - self.cum[k]) / self.seg_len[k] * self.seg[k]
+
+    def heading_at(self, s: float) -> float:
+        k = int(np.clip(np.searchsorted(self.cum, s, side="right") - 1, 0, len(self.seg) - 1))
+        return float(np.arctan2(self.seg[k, 1], self.seg[k, 0]))
+
+
+def _route_features(route: RouteTracker | None, obs: Observation) -> list[float]:
+    if route is None:
+        return [0.0] * 5
+    pos = np.asarray(obs.state.position[:2], dtype=np.float64)
+    yaw = float(obs.state.orientation[2])
+    s, lateral = route.project(pos)
+    c, si = np.cos(yaw), np.sin(yaw)
+    out = []
+    for ahead in (3.0, 6.0):
+        d = route.point_at(s + ahead) - pos
+        out.append(float(np.arctan2(-si * d[0] + c * d[1], c * d[0] + si * d[1])))
+    here = route.heading_at(s)
+    out += [float(np.clip(lateral, -5.0, 5.0)), _wrap(here - yaw), _wrap(route.heading_at(s + 8.0) - here)]
+    return out
+
+
 @dataclass
 class _HistoryEntry:
     v: float  # measured forward speed
@@ -198,16 +259,22 @@ class _HistoryEntry:
 class FeatureExtractor:
     """Turns the observation stream into feature vectors; keeps the proprioceptive history.
 
-    Call :meth:`reset` per trial, then :meth:`features` on each frame with the command that was
-    in force since the previous frame.
+    Call :meth:`reset` per trial (with the task, for the route features), then :meth:`features` on
+    each frame with the command that was in force since the previous frame.
     """
 
     def __init__(self, obs_hz: float = 15.0) -> None:
         self.history: deque[_HistoryEntry] = deque(maxlen=max(2, int(round(HISTORY_SECONDS * obs_hz))))
+        self.route: RouteTracker | None = None
 
-    def reset(self, obs_hz: float | None = None) -> None:
+    def reset(self, obs_hz: float | None = None, task: Task | None = None) -> None:
         maxlen = self.history.maxlen if obs_hz is None else max(2, int(round(HISTORY_SECONDS * obs_hz)))
         self.history = deque(maxlen=maxlen)
+        self.route = None
+        if task is not None:
+            # The route from the start pose through every waypoint, as the pursuit planner sees it.
+            self.route = RouteTracker(np.vstack([np.asarray(task.start_pose[:2], dtype=float)[None],
+                                                 np.asarray(task.waypoints, dtype=float)]))
 
     def features(self, obs: Observation, last_command: Action | None) -> np.ndarray:
         cmd = last_command or Action(0.0, 0.0)
@@ -219,6 +286,7 @@ class FeatureExtractor:
         side = 1.0 if float(obs.waypoint[1]) >= 0.0 else -1.0
         vec = [*_image_features(obs.rgb, obs.depth, side), *_elevation_features(obs.elevation,
                obs.elevation_known, side), *_imu_features(obs), *_goal_features(obs),
+               *_route_features(self.route, obs),
                *self._history_features(cmd)]
         out = np.asarray(vec, dtype=np.float64)
         return np.where(np.isfinite(out), out, 0.0)

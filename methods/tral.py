@@ -21,6 +21,21 @@ from rider_bench.planner import Action, Observation, Task
 
 DEFAULT_CHECKPOINT = CHECKPOINT_DIR / "tral.npz"
 
+# Features that echo the command itself: the last command and the velocities it produces. A model
+# that sees them learns to repeat its previous command (the "copycat" failure of behaviour cloning:
+# a fit with them reaches 0.05 m/s RMSE on the demos and puts 99.9% of its weight on the history)
+# and never reacts to the terrain or the route, so the expected-behaviour model does without them.
+COMMAND_ECHO = ("last_command_v", "last_command_omega", "velocity_forward", "velocity_lateral", "yaw_rate",
+                "speed_mean_1s", "speed_trend_1s", "yaw_rate_mean_1s", "slip_v_1s", "slip_omega_1s")
+EXPECTED_INDEX = np.array([i for i, n in enumerate(FEATURE_NAMES) if n not in COMMAND_ECHO])
+EXPECTED_NAMES: tuple[str, ...] = tuple(FEATURE_NAMES[i] for i in EXPECTED_INDEX)
+EXPECTED_GROUPS = FEATURE_MODALITY[EXPECTED_INDEX]
+
+
+def expected_input(x: np.ndarray) -> np.ndarray:
+    """The expected-behaviour model's columns of full feature vectors (..., N_FEATURES)."""
+    return np.asarray(x)[..., EXPECTED_INDEX]
+
 
 @dataclass(frozen=True)
 class TRALFitConfig:
@@ -42,9 +57,9 @@ def budget_plan(budget: str) -> tuple[int, float | None]:
 
 def fit_expected_behaviour(features: np.ndarray, actions: np.ndarray,
                            cfg: TRALFitConfig = TRALFitConfig()) -> LinearBehaviour:
-    """The demonstrated behaviour model: features (n, F) -> expert (v, omega) (n, 2)."""
-    model, _ = LinearBehaviour.fit(features, actions, FEATURE_NAMES, FEATURE_MODALITY, MODALITIES,
-                                   lam_group=cfg.lam_group, lam_row=cfg.lam_row)
+    """The demonstrated behaviour model: full features (n, N_FEATURES) -> expert (v, omega) (n, 2)."""
+    model, _ = LinearBehaviour.fit(expected_input(features), actions, EXPECTED_NAMES, EXPECTED_GROUPS,
+                                   MODALITIES, lam_group=cfg.lam_group, lam_row=cfg.lam_row)
     return model
 
 
@@ -64,7 +79,7 @@ class TRALPlanner:
         self._checkpoint = Path(checkpoint) if checkpoint is not None else DEFAULT_CHECKPOINT
         if model is None:
             models, self.meta = load_checkpoint(self._checkpoint, "tral", ("expected",),
-                                                {"expected": FEATURE_NAMES})
+                                                {"expected": EXPECTED_NAMES})
             model = models["expected"]
         else:
             self._checkpoint = None
@@ -82,14 +97,14 @@ class TRALPlanner:
 
     def reset(self, task: Task, seed: int) -> None:
         self._task = task
-        self.extractor.reset(task.obs_hz)
+        self.extractor.reset(task.obs_hz, task)
         self._last = Action(0.0, 0.0)
 
     def act(self, obs: Observation | None) -> Action:
         if obs is None or self._task is None:
             return self._last
         x = self.extractor.features(obs, self._last)
-        v, omega = self.model.predict(x[None])[0]
+        v, omega = self.model.predict(expected_input(x)[None])[0]
         self._last = clip_command(v, omega, self._task)
         return self._last
 
@@ -123,7 +138,7 @@ def train(world: str = "urban", section: str = "train", budget: str = "full", ou
         x, y = d["features"], d["actions"]
     cfg = TRALFitConfig()
     model = fit_expected_behaviour(x, y, cfg)
-    rmse = np.sqrt(np.mean((model.predict(x) - y) ** 2, axis=0))
+    rmse = np.sqrt(np.mean((model.predict(expected_input(x)) - y) ** 2, axis=0))
     save_checkpoint(out, "tral", {"expected": model}, {
         "world": world, "section": section, "budget": budget, "seed": seed, "n_samples": len(x),
         "lam_group": cfg.lam_group, "lam_row": cfg.lam_row, "train_rmse_v": float(rmse[0]),

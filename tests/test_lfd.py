@@ -8,13 +8,12 @@ from rider_bench.methods.ecgm import OFFSET_NAMES, ECGMPlanner, OffsetSamples, f
 from rider_bench.methods.lfd_model import LinearBehaviour, load_checkpoint, save_checkpoint
 from rider_bench.methods.sparse_regression import Standardizer
 from rider_bench.methods.terrain_features import (
-    FEATURE_MODALITY,
     FEATURE_NAMES,
     MODALITIES,
     N_FEATURES,
     FeatureExtractor,
 )
-from rider_bench.methods.tral import TRALPlanner
+from rider_bench.methods.tral import EXPECTED_GROUPS, EXPECTED_NAMES, TRALPlanner
 
 from rider_bench.errors import UserError
 from rider_bench.planner import (
@@ -68,7 +67,7 @@ def _slip_rollout(planner: ECGMPlanner, task: Task, frames: int = 300, seed: int
 
 def test_ecgm_offset_model_reduces_tracking_error_under_slip():
     task = Task(world="synthetic", section="test", waypoints=np.array([[50.0, 0.0]]), start_pose=np.zeros(3))
-    expected = _constant_model(FEATURE_NAMES, FEATURE_MODALITY, MODALITIES, [1.5, 0.4])
+    expected = _constant_model(EXPECTED_NAMES, EXPECTED_GROUPS, MODALITIES, [1.5, 0.4])
     planner = ECGMPlanner(expected=expected, offset=None)
     errors = []
     for r in range(3):
@@ -88,7 +87,7 @@ def test_ecgm_offset_model_reduces_tracking_error_under_slip():
 
 
 def test_checkpoint_round_trip_and_one_line_errors(tmp_path: Path):
-    model = _constant_model(FEATURE_NAMES, FEATURE_MODALITY, MODALITIES, [1.0, 0.0])
+    model = _constant_model(EXPECTED_NAMES, EXPECTED_GROUPS, MODALITIES, [1.0, 0.0])
     path = save_checkpoint(tmp_path / "tral.npz", "tral", {"expected": model}, {"world": "urban"})
     planner = TRALPlanner(checkpoint=path)
     assert planner.checkpoint_path() == path
@@ -107,10 +106,10 @@ def test_checkpoint_round_trip_and_one_line_errors(tmp_path: Path):
         TRALPlanner(checkpoint=bad)
     with pytest.raises(UserError, match="format 1 kind 'tral'"):
         ECGMPlanner(checkpoint=path)  # a TRAL file given to ECGM
-    short = _constant_model(FEATURE_NAMES[:-1], FEATURE_MODALITY[:-1], MODALITIES, [1.0, 0.0])
+    short = _constant_model(EXPECTED_NAMES[:-1], EXPECTED_GROUPS[:-1], MODALITIES, [1.0, 0.0])
     save_checkpoint(tmp_path / "short.npz", "tral", {"expected": short}, {})
-    with pytest.raises(UserError, match=f"{N_FEATURES} *$|expects {N_FEATURES}"):
-        load_checkpoint(tmp_path / "short.npz", "tral", ("expected",), {"expected": FEATURE_NAMES})
+    with pytest.raises(UserError, match=f"expects {len(EXPECTED_NAMES)}"):
+        load_checkpoint(tmp_path / "short.npz", "tral", ("expected",), {"expected": EXPECTED_NAMES})
     for err in (UserError("x"),):
         assert "\n" not in str(err)
 

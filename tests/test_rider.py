@@ -188,3 +188,50 @@ def test_imagined_returns_rise_with_actor_critic_on_toy_model():
                 p.lerp_(q, 0.05)
         returns.append(float(losses["imagined_return"]))
     assert np.mean(returns[-10:]) > np.mean(returns[:10]) + 0.3, (returns[:10], returns[-10:])
+
+
+@pytest.mark.slow
+def test_quick_training_gives_a_checkpoint_that_completes_a_trial(tmp_path):
+    from rider_bench.methods.rider.planner import RiderPlanner
+    from rider_bench.methods.rider.trainer import train
+    from rider_bench.worlds.testing import flat_world
+    from rider_bench.worlds.world import Obstacle
+
+    from rider_bench.sim.episode import run_trial
+    from rider_bench.trial import REASONS, EpisodeConfig
+
+    tree = Obstacle(kind="tree", shape="cylinder", x=12.0, y=1.5, yaw=0.0, size=(0.3, 0.3, 3.0),
+                    color=(0.3, 0.2, 0.1))
+    ckpt = train(world=flat_world(route_length=30.0, obstacles=(tree,)), budget="quick",
+                 out=tmp_path / "rider.pt", progress=False)
+    assert ckpt.is_file() and (tmp_path / "rider_log.csv").is_file()
+    log = (tmp_path / "rider_log.csv").read_text().splitlines()
+    assert log[0].startswith("episode,episode_reward,critic_value,critic_loss,kl_loss,actor_loss")
+    assert len(log) >= 2
+    planner = RiderPlanner(checkpoint=ckpt)
+    result = run_trial(flat_world(route_length=8.0), planner, EpisodeConfig(max_time=4.0), seed=0)
+    assert result.reason in REASONS, result.reason
+    assert result.reason not in ("planner_error", "planner_timeout"), result.error
+    assert result.n_acts >= 50 and result.n_frames >= 50
+
+
+def test_bad_checkpoint_is_one_line_user_error(tmp_path):
+    from rider_bench.methods.rider.checkpoint import RiderNetworks, load_checkpoint, save_checkpoint
+
+    from rider_bench.errors import UserError
+
+    with pytest.raises(UserError, match="not found"):
+        load_checkpoint(tmp_path / "missing.pt")
+    path = save_checkpoint(RiderNetworks.create(SMALL), tmp_path / "small.pt")
+    assert load_checkpoint(path).cfg == SMALL
+    payload = torch.load(path, weights_only=True)
+    payload["format"] = 999
+    torch.save(payload, path)
+    with pytest.raises(UserError, match="format 999") as info:
+        load_checkpoint(path)
+    assert "\n" not in str(info.value)
+    payload["format"] = 1
+    payload["actor"]["net.0.weight"] = torch.zeros(3, 3)
+    torch.save(payload, path)
+    with pytest.raises(UserError, match="does not match"):
+        load_checkpoint(path)

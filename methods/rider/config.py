@@ -19,7 +19,7 @@ class RiderConfig:
     latent_dim: int = 32  # q, size of the traversability representation z
     min_std: float = 0.1  # floor on the std of every latent Gaussian (keeps KL finite)
     max_std: float = 1.0  # ceiling, so the entropy bonus cannot blow the std up
-    image_channels: int = 16  # width of the first camera conv (then 2x, 2x)
+    image_channels: int = 8  # width of the first camera conv (then 2x, 2x); 16 doubled the update cost
     elevation_channels: int = 16  # width of the first elevation conv
     embed_dim: int = 192  # encoder's fused feature size before the Gaussian
     state_hidden: int = 64  # MLP width over RobotState.vector()
@@ -103,8 +103,8 @@ BUDGETS: dict[str, Budget] = {
                     seed_rounds=1, model_updates=8, behavior_updates=6, imagination_starts=64,
                     replay_steps=2_000, route_length=25.0, batch_windows=4),
     "full": Budget(name="full", rounds=400, max_minutes=50.0, episodes_per_round=4, episode_seconds=25.0,
-                   seed_rounds=3, model_updates=120, behavior_updates=80, imagination_starts=256,
-                   replay_steps=40_000, route_length=60.0, batch_windows=16),
+                   seed_rounds=3, model_updates=100, behavior_updates=60, imagination_starts=256,
+                   replay_steps=40_000, route_length=60.0, batch_windows=10),
 }
 
 

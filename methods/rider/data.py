@@ -82,6 +82,39 @@ class NoisyWaypointPolicy:
                       float(np.clip(omega, -self._task.max_omega, self._task.max_omega)))
 
 
+class NoisyExpertPolicy:
+    """The privileged expert (A* on the true map + pursuit, `rider_bench.methods.expert`) with
+    Ornstein-Uhlenbeck noise on its commands: seed data that drives around small obstacles, so
+    the model sees close passes that end well as well as the seed controller's collisions.
+    Used for collection only; RIDER never sees the expert's map."""
+
+    name = "expert"
+
+    def __init__(self, world: World, rng: np.random.Generator, noise: float = 0.25) -> None:
+        from rider_bench.methods.expert import ExpertPlanner
+
+        self.world = world  # the expert plans on this world's true map
+        self.expert = ExpertPlanner()
+        self.rng = rng
+        self.noise = noise
+        self._ou = np.zeros(2)
+        self._task: Task | None = None
+
+    def reset(self, task: Task) -> None:
+        self._task = task
+        self._ou = np.zeros(2)
+        self.expert.reset_with_world(task, self.world)
+
+    def act(self, obs: Observation) -> Action:
+        assert self._task is not None
+        base = self.expert.act(obs)
+        self._ou = 0.85 * self._ou + self.noise * np.sqrt(1 - 0.85**2) * self.rng.standard_normal(2)
+        v = base.v + self._ou[0] * self._task.max_speed * 0.5
+        omega = base.omega + self._ou[1] * self._task.max_omega
+        return Action(float(np.clip(v, -0.5, self._task.max_speed)),
+                      float(np.clip(omega, -self._task.max_omega, self._task.max_omega)))
+
+
 def _relative_motion(pose0: np.ndarray, pose1: np.ndarray) -> np.ndarray:
     """(dx, dy, dyaw) of pose1 in the frame of pose0 (poses are x, y, yaw)."""
     d = pose1[:2] - pose0[:2]

@@ -27,7 +27,7 @@ from rider_bench.rewards import FINAL_WEIGHTS, curriculum_weights
 from .behavior import scale_action
 from .checkpoint import RiderNetworks, save_checkpoint
 from .config import Budget, RiderConfig, get_budget
-from .data import Collector, NoisyWaypointPolicy, ReplayBuffer
+from .data import Collector, NoisyExpertPolicy, NoisyWaypointPolicy, ReplayBuffer
 from .features import encoder_inputs, frame_arrays, goal_features
 from .losses import kl_warmup_scale, world_model_losses
 from .planner import DEFAULT_CHECKPOINT
@@ -172,7 +172,7 @@ def train(world: str | World = "urban", section: str = "train", budget: str = "f
     train_world = _load_world(world, section)
     world_name = world if isinstance(world, str) else train_world.name
     collector = Collector(train_world, cfg, plan.route_length, rng)
-    seed_policy = NoisyWaypointPolicy(rng)
+    seed_policies = (NoisyExpertPolicy(train_world, rng), NoisyWaypointPolicy(rng))
     actor_policy = ActorPolicy(nets, gen)
     max_frames = int(plan.episode_seconds * cfg.model_hz)
     log_path.parent.mkdir(parents=True, exist_ok=True)
@@ -188,11 +188,13 @@ def train(world: str | World = "urban", section: str = "train", budget: str = "f
             elapsed = time.perf_counter() - start
             train_progress = max(round_index / plan.rounds, elapsed / (plan.max_minutes * 60.0))
             weights = curriculum_weights(train_progress)
-            # (0) collection: seed controller first; afterwards mostly the actor, with one
-            # noisy-controller episode in four so the model keeps seeing varied commands.
+            # (0) collection: seed controllers first (noisy expert and noisy waypoint steering,
+            # alternately); afterwards mostly the actor, with one seed episode in four so the
+            # model keeps seeing varied commands and obstacle passes.
             records = []
             for e in range(plan.episodes_per_round):
                 use_seed = round_index < plan.seed_rounds or e % 4 == 3
+                seed_policy = seed_policies[(round_index * plan.episodes_per_round + e) % 2]
                 policy = seed_policy if use_seed else actor_policy
                 rec = collector.collect(policy, max_frames, weights)
                 buffer.add(rec)

@@ -560,8 +560,8 @@ def run_trials(
         resolve(name)  # unknown names fail before the slow steps
     store = Store(db)  # so does a bad --db
     try:
+        identities = [_identify(name, checkpoint) for name in planners]  # a bad checkpoint fails fast
         the_world = _load_world(world, section, route_length)
-        identities = [_identify(name, checkpoint) for name in planners]
         specs = plan_trials(the_world, section, identities, trials, seed, config, checkpoint, trial_function)
         done = set() if force else store.stored_keys(s.key for s in specs)
         todo = [s for s in specs if s.key not in done]

@@ -152,3 +152,13 @@ def test_one_short_real_trial_per_world_with_pursuit(tmp_path, world):
     # The same command again finds the trial stored and runs nothing.
     again = invoke(*args)
     assert again.exit_code == 0 and "0 run, 1 already stored" in again.stdout.replace("\n", " ")
+
+
+@pytest.mark.parametrize("planner, suffix", [("tral", ".npz"), ("ecgm", ".npz"), ("rider", ".pt"),
+                                             ("sb3-ppo", ".pt")])
+def test_a_corrupt_checkpoint_is_one_line_not_a_traceback(tmp_path, planner, suffix):
+    bad = tmp_path / f"corrupt{suffix}"
+    bad.write_bytes(b"\x00not a checkpoint\x00" * 64)
+    result = invoke("run", "--world", "marsh", "--planners", planner, "--checkpoint", str(bad),
+                    "--db", str(tmp_path / "r.sqlite"), "--no-progress")
+    assert_one_line_error(result, f"planner '{planner}'")

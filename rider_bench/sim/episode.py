@@ -57,7 +57,10 @@ class Episode:
     """One robot in one world. `reset()` may be called again to start over (same client)."""
 
     def __init__(self, world: World, config: EpisodeConfig = EpisodeConfig(), seed: int = 0,
-                 sensors: SensorConfig = SensorConfig()) -> None:
+                 sensors: SensorConfig = SensorConfig(), render: bool = True) -> None:
+        """`render=False` runs physics and failure checks only: no sensor frames (obs is always None).
+        For benchmarks and privileged data collection; benchmark trials always render."""
+        self.render = render
         self.world = world
         self.config = config
         self.seed = seed
@@ -80,7 +83,7 @@ class Episode:
             raise RuntimeError("call reset() first")
         return self._task
 
-    def reset(self, seed: int | None = None) -> tuple[Task, Observation]:
+    def reset(self, seed: int | None = None) -> tuple[Task, Observation | None]:
         if seed is not None:
             self.seed = seed
         cfg = self.config
@@ -129,7 +132,7 @@ class Episode:
         self.history: list[tuple[float, float, float]] = [(0.0, self.last_xy[0], self.last_xy[1])]
         self.route.update(float(state.position[0]), float(state.position[1]))
         self.next_obs_time = 0.0
-        obs = self._observe(state)
+        obs = self._observe(state) if self.render else None
         return self._task, obs
 
     def step(self, action: Action) -> StepOutcome:
@@ -157,7 +160,7 @@ class Episode:
         if not self.done:
             self._control_tick_checks(state)
         obs = None
-        if not self.done and self.time + 1e-9 >= self.next_obs_time:
+        if self.render and not self.done and self.time + 1e-9 >= self.next_obs_time:
             obs = self._observe(state)
         if self.done:
             self._finish_path(state)

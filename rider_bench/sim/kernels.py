@@ -267,3 +267,70 @@ def fuse_returns(ox, oy, oz, dirs, ranges, max_range, corner_x, corner_y, res, h
         if stamp[iy, ix] != time or pz > height[iy, ix]:
             height[iy, ix] = pz
         stamp[iy, ix] = time
+
+
+@njit(cache=True, fastmath=True)
+def tyre_forces(sums, state, surface_speed, flat_terrain, x0, y0, inv_res, rows, cols,
+                friction, rolling, params, out_force, out_point, out_class):
+    """Traction force of each wheel (see tyres.py for the model; this is the same maths, compiled).
+
+    sums[k] = (load, load-weighted contact x, y, z, load-weighted normal x, y, z) of wheel k;
+    state = base position (3), quaternion x, y, z, w (4), linear (3) and angular (3) velocity.
+    params = (stall_force, free_speed, slip_scale, slip_angle_scale, low_speed, rolling_smoothing).
+    Returns the number of wheels in contact; wheels without contact get zero force.
+    """
+    stall, free, slip_scale, a0, v0, smooth = params[0], params[1], params[2], params[3], params[4], params[5]
+    pos, lin, ang = state[0:3], state[7:10], state[10:13]
+    qx, qy, qz, qw = state[3], state[4], state[5], state[6]
+    fwx = 1.0 - 2.0 * (qy * qy + qz * qz)
+    fwy = 2.0 * (qx * qy + qw * qz)
+    fwz = 2.0 * (qx * qz - qw * qy)
+    touching = 0
+    for k in range(4):
+        load = sums[k, 0]
+        out_force[k, 0] = out_force[k, 1] = out_force[k, 2] = 0.0
+        if load <= 0.0:
+            continue
+        touching += 1
+        cx, cy, cz = sums[k, 1] / load, sums[k, 2] / load, sums[k, 3] / load
+        out_point[k, 0], out_point[k, 1], out_point[k, 2] = cx, cy, cz
+        inv = 1.0 / math.sqrt(sums[k, 4] ** 2 + sums[k, 5] ** 2 + sums[k, 6] ** 2)
+        ux, uy, uz = sums[k, 4] * inv, sums[k, 5] * inv, sums[k, 6] * inv
+        d = fwx * ux + fwy * uy + fwz * uz
+        ex, ey, ez = fwx - d * ux, fwy - d * uy, fwz - d * uz
+        inv = 1.0 / max(math.sqrt(ex * ex + ey * ey + ez * ez), 1e-9)
+        ex, ey, ez = ex * inv, ey * inv, ez * inv
+        tx, ty, tz = uy * ez - uz * ey, uz * ex - ux * ez, ux * ey - uy * ex
+        rx, ry, rz = cx - pos[0], cy - pos[1], cz - pos[2]
+        vx = lin[0] + ang[1] * rz - ang[2] * ry
+        vy = lin[1] + ang[2] * rx - ang[0] * rz
+        vz = lin[2] + ang[0] * ry - ang[1] * rx
+        v_long = vx * ex + vy * ey + vz * ez
+        v_lat = vx * tx + vy * ty + vz * tz
+        ix = min(max(int((cx - x0) * inv_res), 0), cols - 1)
+        iy = min(max(int((cy - y0) * inv_res), 0), rows - 1)
+        cls = flat_terrain[iy * cols + ix]
+        out_class[k] = cls
+        mu, crr, u = friction[cls], rolling[cls], surface_speed[k]
+        grip = mu * load
+        s = (u - v_long) / max(abs(u), abs(v_long), v0)
+        s0 = slip_scale / max(mu, 0.05)
+        fx = grip * (1.0 - math.exp(-abs(s) / s0))
+        if s < 0.0:
+            fx = -fx
+        if fx * u > 0.0:
+            motor = stall * max(0.0, 1.0 - abs(u) / free)
+            fx = max(-motor, min(motor, fx))
+        alpha = math.atan2(abs(v_lat), max(abs(v_long), v0))
+        fy = grip * (1.0 - math.exp(-alpha / a0))
+        if v_lat > 0.0:
+            fy = -fy
+        total = math.sqrt(fx * fx + fy * fy)
+        if total > grip:
+            fx *= grip / total
+            fy *= grip / total
+        fx -= crr * load * math.tanh(v_long / smooth)
+        out_force[k, 0] = fx * ex + fy * tx
+        out_force[k, 1] = fx * ey + fy * ty
+        out_force[k, 2] = fx * ez + fy * tz
+    return touching

@@ -10,8 +10,10 @@ from __future__ import annotations
 import math
 from importlib import resources
 
+import numpy as np
 import pybullet as p
 
+from rider_bench.sim import kernels
 from rider_bench.sim.scene import GROUP_BODY, GROUP_GROUND, GROUP_OBSTACLE, GROUP_WHEEL
 from rider_bench.sim.terrain import TerrainGrid
 from rider_bench.sim.tyres import TyreParams, wheel_force
@@ -62,20 +64,64 @@ class Robot:
         self.surface_speed = [0.0, 0.0, 0.0, 0.0]
         self.wheel_classes = [0, 0, 0, 0]
         self.wheel_loads = [0.0, 0.0, 0.0, 0.0]
+        self._sums = np.zeros((4, 7))
+        self._force = np.zeros((4, 3))
+        self._point = np.zeros((4, 3))
+        self._classes = np.zeros(4, dtype=np.int64)
+        self._friction = np.array(friction, dtype=np.float64)
+        self._rolling = np.array(rolling, dtype=np.float64)
+        self._params = np.array([tyres.stall_force, tyres.free_speed, tyres.slip_scale,
+                                 tyres.slip_angle_scale, tyres.low_speed, tyres.rolling_smoothing])
         self.command(0.0, 0.0)
+
+    def _apply_traction_compiled(self, contacts: tuple, pos: tuple, quat: tuple, lin: tuple,
+                                 ang: tuple) -> None:
+        acc = [0.0] * 28  # per wheel: load, load-weighted point (3) and normal (3)
+        slot, ground = self.slot, self.ground
+        for c in contacts:
+            k = slot.get(c[3])
+            f = c[9]
+            if k is None or c[2] != ground or f <= 0.0:
+                continue
+            q, n = c[6], c[7]
+            b = 7 * k
+            acc[b] += f
+            acc[b + 1] += f * q[0]
+            acc[b + 2] += f * q[1]
+            acc[b + 3] += f * q[2]
+            acc[b + 4] += f * n[0]
+            acc[b + 5] += f * n[1]
+            acc[b + 6] += f * n[2]
+        loads = acc[0::7]
+        self.wheel_loads = loads
+        if max(loads) <= 0.0:
+            return
+        t = self.terrain
+        kernels.tyre_forces(np.array(acc).reshape(4, 7), np.array(pos + quat + lin + ang),
+                            self._speed_array, t.flat_terrain, t.origin_x, t.origin_y, t.inv_resolution,
+                            t.rows, t.cols, self._friction, self._rolling, self._params, self._force,
+                            self._point, self._classes)
+        for k in range(4):
+            if loads[k] > 0.0:
+                p.applyExternalForce(self.body, -1, self._force[k].tolist(), self._point[k].tolist(),
+                                     p.WORLD_FRAME, physicsClientId=self.client)
 
     def command(self, v: float, omega: float) -> None:
         """Wheel surface speeds from (v, omega): v_left = v - omega * B / 2, v_right = v + omega * B / 2."""
         half = 0.5 * omega * EFFECTIVE_TRACK
         left, right = v - half, v + half
         self.surface_speed = [left if is_left else right for is_left in LEFT]
+        self._speed_array = np.array(self.surface_speed)
         # Spin the (frictionless) wheels for the GUI; it has no effect on the dynamics.
         p.setJointMotorControlArray(self.body, self.wheels, p.VELOCITY_CONTROL,
                                     targetVelocities=[u / WHEEL_RADIUS for u in self.surface_speed],
                                     forces=[5.0] * 4, physicsClientId=self.client)
 
     def apply_traction(self, contacts: tuple, pos: tuple, quat: tuple, lin: tuple, ang: tuple) -> None:
-        """Tyre forces for the next physics step, from this step's wheel contacts (plain math: hot path)."""
+        """Tyre forces for the next physics step, from this step's wheel contacts (hot path)."""
+        if kernels.AVAILABLE:
+            self._apply_traction_compiled(contacts, pos, quat, lin, ang)
+            return
         load = [0.0, 0.0, 0.0, 0.0]
         px = [0.0, 0.0, 0.0, 0.0]
         py = [0.0, 0.0, 0.0, 0.0]

@@ -1,8 +1,10 @@
-"""A World turned into PyBullet bodies: one heightfield and a few compound obstacle bodies.
+"""A World turned into PyBullet bodies: one heightfield and compound obstacle bodies.
 
 Why compounds: hundreds of separate static bodies cost ~0.6 us each per physics step in
-the broadphase (measured: 300 bodies add ~190 us to a 160 us step); a handful of compound
-bodies, one per map tile, cost nothing measurable and the robot only meets nearby tiles.
+the broadphase (measured: 300 bodies add ~190 us to a 160 us step). Static bodies are made
+in maximal coordinates (plain rigid bodies, not multibodies) and all obstacles of a 1 km
+tile share one compound: on marsh eval this measured 75 us a physics step against 142 us
+for multibody compounds in 25 m tiles and 98 us with no obstacles at all.
 """
 
 from __future__ import annotations
@@ -20,7 +22,8 @@ GROUP_GROUND = 1
 GROUP_OBSTACLE = 2
 GROUP_BODY = 4
 GROUP_WHEEL = 8
-TILE_SIZE = 25.0  # metres per obstacle compound body
+TILE_SIZE = 1000.0  # metres per obstacle compound body
+MAXIMAL = True  # static bodies as rigid bodies (faster broadphase than fixed-base multibodies)
 
 
 @dataclass
@@ -63,7 +66,8 @@ def _add_heightfield(client: int, world: World) -> int:
         flags=p.GEOM_CONCAVE_INTERNAL_EDGE, physicsClientId=client)
     x0, y0 = world.origin
     centre = [x0 + 0.5 * cols * world.resolution, y0 + 0.5 * rows * world.resolution, 0.5 * (lo + hi)]
-    body = p.createMultiBody(0, shape, basePosition=centre, physicsClientId=client)
+    body = p.createMultiBody(0, shape, basePosition=centre, useMaximalCoordinates=MAXIMAL,
+                             physicsClientId=client)
     p.changeDynamics(body, -1, lateralFriction=1.0, rollingFriction=0.0, spinningFriction=0.0,
                      restitution=0.0, physicsClientId=client)
     p.setCollisionFilterGroupMask(body, -1, GROUP_GROUND, GROUP_BODY | GROUP_WHEEL, physicsClientId=client)
@@ -96,6 +100,6 @@ def _add_obstacles(client: int, obs: ObstacleSet, scene: Scene) -> None:
             types, radii=radii, halfExtents=halves, lengths=lengths,
             collisionFramePositions=positions, collisionFrameOrientations=orientations,
             physicsClientId=client)
-        body = p.createMultiBody(0, shape, physicsClientId=client)
+        body = p.createMultiBody(0, shape, useMaximalCoordinates=MAXIMAL, physicsClientId=client)
         p.setCollisionFilterGroupMask(body, -1, GROUP_OBSTACLE, GROUP_BODY, physicsClientId=client)
         scene.obstacle_bodies[body] = members

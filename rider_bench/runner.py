@@ -1,34 +1,18 @@
 """Running trials: plan the keys, skip what the store has, execute the rest, store each result.
 
-Executors:
-  * ``local``: a pool of `workers` processes (spawn start method, one PyBullet client each,
-    one thread each). The parent alone writes the store, one transaction per finished trial.
-    A worker that dies mid-trial is replaced and the trial retried once, then recorded as
-    ``worker_crash``; a trial past its wall-clock limit has its worker killed (``planner_timeout``).
-  * ``ray``: every trial is a Ray task on `ray_address` (or on a local instance started here).
-    Same keys, same seeds, same results as ``local``.
-  * ``inline``: in this process, no isolation (debugging only).
-
-Inside a worker an act() call that hangs is interrupted by SIGALRM (``planner_timeout``).
+The parent alone writes the store, one transaction per finished trial. Where trials run is
+the executor's business (rider_bench.executors: local process pool, Ray, inline); what happens
+inside one trial is rider_bench.trial_worker's.
 """
 
 from __future__ import annotations
 
-import importlib
 import math
-import os
-import signal
-import socket
 import subprocess
 import sys
-import threading
 import time
-import traceback
-from collections import Counter, deque
-from collections.abc import Callable, Iterator
-from contextlib import contextmanager
+from collections import Counter
 from dataclasses import asdict, dataclass, field
-from datetime import UTC, datetime
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -36,16 +20,11 @@ import numpy as np
 
 import rider_bench
 from rider_bench.errors import UserError
-from rider_bench.registry import (
-    PlannerLoadError,
-    checkpoint_sha,
-    config_hash,
-    config_json,
-    load_planner,
-    resolve,
-)
+from rider_bench.executors import run_inline, run_local, run_ray
+from rider_bench.registry import checkpoint_sha, config_hash, config_json, load_planner, resolve
 from rider_bench.store import DEFAULT_DB, Store, TrialKey, TrialProvenance
-from rider_bench.trial import FAILURE, EpisodeConfig, TrialResult
+from rider_bench.trial import EpisodeConfig, TrialResult
+from rider_bench.trial_worker import DEFAULT_TRIAL_FUNCTION, TrialOutcome, TrialSpec, close_quietly
 from rider_bench.worlds.world import World
 
 if TYPE_CHECKING:  # pandas only in the parent, so that spawned workers start fast
@@ -53,28 +32,6 @@ if TYPE_CHECKING:  # pandas only in the parent, so that spawned workers start fa
 
 EXECUTORS = ("local", "ray", "inline")
 SECTIONS = ("train", "eval")
-DEFAULT_TRIAL_FUNCTION = "rider_bench.sim.episode:run_trial"
-BOOT_TIMEOUT_S = 180.0  # a worker that has not started its trial by then is treated as dead
-
-
-# -- what travels to a worker and back ------------------------------------------------------------
-@dataclass(frozen=True)
-class TrialSpec:
-    key: TrialKey
-    planner: str  # registered name or module:Class, as load_planner takes it
-    checkpoint: str | None
-    config: EpisodeConfig
-    run_seed: int
-    sys_path: tuple[str, ...] = ()  # the parent's import path, so module:Class plugins resolve on Ray
-    trial_function: str = DEFAULT_TRIAL_FUNCTION  # "module:function" with run_trial's signature
-
-
-@dataclass
-class TrialOutcome:
-    key: TrialKey
-    result: TrialResult
-    host: str
-    started_at: str
 
 
 @dataclass
@@ -137,16 +94,8 @@ def _identify(name: str, checkpoint: str | None) -> _PlannerIdentity:
         return _PlannerIdentity(name, ref.label, ref.target, config_hash(planner), checkpoint_sha(planner),
                                 config_json(planner))
     finally:
-        _close_quietly(planner)
+        close_quietly(planner)
 
-
-def _close_quietly(planner: object) -> None:
-    close = getattr(planner, "close", None)
-    if callable(close):
-        try:
-            close()
-        except Exception:
-            pass
 
 
 def world_hash(world: World) -> str:
@@ -178,323 +127,6 @@ def plan_trials(world: World, section: str, planners: list[_PlannerIdentity], tr
             specs.append(TrialSpec(key, ident.name, checkpoint, config, seed, extra_path, trial_function))
     return specs
 
-
-# -- inside a worker ------------------------------------------------------------------------------
-class _DeadlinePassed(BaseException):
-    """Raised by SIGALRM inside a hung planner call. A BaseException, so that the episode's
-    `except Exception` (which turns planner exceptions into planner_error) lets it through."""
-
-
-class _Deadline:
-    """Wraps a planner: each reset()/act() call gets a wall-clock limit enforced with SIGALRM."""
-
-    def __init__(self, planner: object, act_limit_s: float, trial_limit_s: float) -> None:
-        self._planner = planner
-        self._act_limit = act_limit_s
-        # A reset may plan a route or load weights: it gets more room, within the trial's limit.
-        self._reset_limit = min(trial_limit_s, max(120.0, 10.0 * act_limit_s))
-        self._usable = hasattr(signal, "setitimer") and threading.current_thread() is threading.main_thread()
-
-    def __getattr__(self, name: str):
-        return getattr(self._planner, name)
-
-    @contextmanager
-    def _limit(self, what: str, seconds: float) -> Iterator[None]:
-        if not self._usable:
-            yield
-            return
-
-        def on_alarm(signum: int, frame: object) -> None:
-            raise _DeadlinePassed(f"{what} ran past its {seconds:g} s wall-clock limit")
-
-        previous = signal.signal(signal.SIGALRM, on_alarm)
-        # A small margin: a call that returns late is caught by the episode's own timing (which
-        # keeps the partial path); the alarm is for calls that never return.
-        signal.setitimer(signal.ITIMER_REAL, seconds + 0.1)
-        try:
-            yield
-        finally:
-            signal.setitimer(signal.ITIMER_REAL, 0.0)
-            signal.signal(signal.SIGALRM, previous)
-
-    def reset(self, task, seed):
-        with self._limit("reset()", self._reset_limit):
-            return self._planner.reset(task, seed)
-
-    def act(self, obs):
-        with self._limit("act()", self._act_limit):
-            return self._planner.act(obs)
-
-
-def failure_result(reason: str, error: str, wall_time: float = float("nan")) -> TrialResult:
-    """A trial that ended without an episode result (killed, crashed, timed out in a hang)."""
-    return TrialResult(outcome=FAILURE, reason=reason, distance=float("nan"), time=float("nan"),
-                       path=np.zeros((0, 2)), wall_time=wall_time, error=error)
-
-
-def _import_function(target: str) -> Callable:
-    module, _, name = target.partition(":")
-    return getattr(importlib.import_module(module), name)
-
-
-def execute_trial(spec: TrialSpec, world: World) -> TrialOutcome:
-    """Run one trial here and now. Planner faults become results; harness faults raise."""
-    for entry in spec.sys_path:
-        if entry not in sys.path:
-            sys.path.append(entry)
-    started_at = datetime.now(UTC).isoformat(timespec="seconds")
-    t0 = time.perf_counter()
-    run_trial = _import_function(spec.trial_function)
-    try:
-        planner = load_planner(spec.planner, spec.checkpoint)
-    except PlannerLoadError as exc:
-        result = failure_result("planner_error", str(exc), time.perf_counter() - t0)
-    else:
-        if "torch" in sys.modules:  # one thread per worker: workers share the cores
-            sys.modules["torch"].set_num_threads(1)
-        guarded = _Deadline(planner, spec.config.act_timeout_s, spec.config.trial_timeout_s)
-        try:
-            result = run_trial(world, guarded, spec.config, spec.key.seed)
-        except _DeadlinePassed as exc:
-            result = failure_result("planner_timeout", str(exc), time.perf_counter() - t0)
-        finally:
-            _close_quietly(planner)
-    return TrialOutcome(spec.key, result, socket.gethostname(), started_at)
-
-
-def _worker_main(conn, world: World) -> None:
-    """A local pool worker: receive specs, send ("started", key), then ("done", outcome)."""
-    os.environ.setdefault("OMP_NUM_THREADS", "1")
-    signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the parent's to handle; it stops us
-    while True:
-        try:
-            spec = conn.recv()
-        except (EOFError, OSError):
-            return  # parent gone
-        if spec is None:
-            return
-        try:
-            conn.send(("started", spec.key))
-            try:
-                message = ("done", execute_trial(spec, world))
-            except Exception as exc:
-                message = ("error", f"{type(exc).__name__}: {exc} [{_where(exc)}]")
-            conn.send(message)
-        except (BrokenPipeError, OSError):
-            return
-
-
-def _where(exc: BaseException) -> str:
-    frames = traceback.extract_tb(exc.__traceback__)
-    if not frames:
-        return "?"
-    last = frames[-1]
-    return f"{Path(last.filename).name}:{last.lineno}"
-
-
-def trial_wall_limit(config: EpisodeConfig) -> float:
-    """The parent's backstop: the episode's own trial limit plus room for loading the planner."""
-    return config.trial_timeout_s * 1.1 + 5.0
-
-
-# -- executors --------------------------------------------------------------------------------------
-Report = Callable[[TrialSpec, TrialOutcome | None, str | None], None]  # (spec, outcome, harness error)
-Started = Callable[[TrialSpec], None]
-
-
-@dataclass
-class _Slot:
-    process: object = None
-    conn: object = None
-    spec: TrialSpec | None = None
-    sent_at: float = 0.0
-    started_at: float | None = None
-
-
-def _run_local(specs: list[TrialSpec], world: World, workers: int, report: Report, started: Started) -> None:
-    import multiprocessing as mp
-    from multiprocessing.connection import wait
-
-    ctx = mp.get_context("spawn")
-    os.environ.setdefault("OMP_NUM_THREADS", "1")  # inherited by spawned workers
-    pending: deque[TrialSpec] = deque(specs)
-    attempts: Counter = Counter()
-    slots = [_Slot() for _ in range(max(1, min(workers, len(specs))))]
-
-    def start(slot: _Slot) -> None:
-        parent_end, child_end = ctx.Pipe()
-        process = ctx.Process(target=_worker_main, args=(child_end, world), daemon=True)
-        process.start()
-        child_end.close()
-        slot.process, slot.conn = process, parent_end
-
-    def stop(slot: _Slot, kill: bool) -> None:
-        if slot.process is None:
-            return
-        if kill:
-            slot.process.kill()
-        slot.process.join(timeout=10)
-        slot.conn.close()
-        slot.process = slot.conn = None
-
-    boot_failures = 0
-
-    def died(slot: _Slot) -> None:
-        nonlocal boot_failures
-        spec = slot.spec
-        code = slot.process.exitcode if slot.process is not None else None
-        booted = slot.started_at is not None
-        stop(slot, kill=True)
-        slot.spec = None
-        if not booted:
-            # The worker died before its trial began: not the planner's doing. Twice in a row is
-            # a broken set-up (typically a script that calls run_trials without a main guard).
-            boot_failures += 1
-            if boot_failures >= 2:
-                raise UserError(
-                    f"worker processes die while starting (exit code {code}); a script that calls "
-                    "run_trials with executor 'local' must do so under `if __name__ == '__main__':`"
-                )
-            pending.appendleft(spec)
-            return
-        attempts[spec.key] += 1
-        if attempts[spec.key] < 2:
-            pending.appendleft(spec)  # retry once, on a fresh worker
-        else:
-            report(spec, TrialOutcome(spec.key, failure_result(
-                "worker_crash", f"worker process died twice on this trial (exit code {code})"),
-                socket.gethostname(), datetime.now(UTC).isoformat(timespec="seconds")), None)
-
-    try:
-        while pending or any(s.spec is not None for s in slots):
-            for slot in slots:
-                if slot.spec is None and pending:
-                    if slot.process is None or not slot.process.is_alive():
-                        stop(slot, kill=True)
-                        start(slot)
-                    slot.spec = pending.popleft()
-                    slot.sent_at, slot.started_at = time.monotonic(), None
-                    slot.conn.send(slot.spec)
-            busy = [s for s in slots if s.spec is not None]
-            handles = [s.conn for s in busy] + [s.process.sentinel for s in busy]
-            wait(handles, timeout=0.5)
-            now = time.monotonic()
-            for slot in busy:
-                spec = slot.spec
-                message = None
-                try:
-                    if slot.conn.poll():
-                        message = slot.conn.recv()
-                except (EOFError, OSError):
-                    died(slot)
-                    continue
-                if message is not None:
-                    kind, payload = message
-                    if kind == "started":
-                        slot.started_at = now
-                        boot_failures = 0
-                        started(spec)
-                    else:
-                        slot.spec = None
-                        outcome, error = (payload, None) if kind == "done" else (None, payload)
-                        report(spec, outcome, error)
-                    continue
-                if not slot.process.is_alive():
-                    died(slot)
-                elif slot.started_at is None and now - slot.sent_at > BOOT_TIMEOUT_S:
-                    died(slot)
-                elif slot.started_at is not None and now - slot.started_at > trial_wall_limit(spec.config):
-                    stop(slot, kill=True)
-                    slot.spec = None
-                    limit = trial_wall_limit(spec.config)
-                    report(spec, TrialOutcome(spec.key, failure_result(
-                        "planner_timeout", f"trial ran past its {limit:g} s wall-clock limit; worker killed",
-                        limit), socket.gethostname(), datetime.now(UTC).isoformat(timespec="seconds")), None)
-    finally:
-        for slot in slots:
-            if slot.process is not None:
-                try:
-                    slot.conn.send(None)
-                except (BrokenPipeError, OSError):
-                    pass
-                slot.process.join(timeout=2)
-                if slot.process.is_alive():
-                    slot.process.kill()
-                stop(slot, kill=False)
-
-
-def _ray_trial(spec: TrialSpec, world: World) -> TrialOutcome:
-    os.environ.setdefault("OMP_NUM_THREADS", "1")
-    return execute_trial(spec, world)
-
-
-def _run_ray(specs: list[TrialSpec], world: World, workers: int, ray_address: str | None,
-             report: Report, started: Started) -> None:
-    try:
-        import ray
-        from ray.exceptions import RayTaskError, TaskCancelledError, WorkerCrashedError
-    except ImportError:
-        raise UserError("--executor ray needs Ray: pip install -e '.[ray]'") from None
-
-    started_here = False
-    if not ray.is_initialized():
-        try:
-            if ray_address:
-                ray.init(address=ray_address, log_to_driver=False)
-            else:
-                ray.init(num_cpus=max(1, workers), include_dashboard=False, log_to_driver=False,
-                         runtime_env={"env_vars": {"OMP_NUM_THREADS": "1"}})
-        except (ConnectionError, ValueError, RuntimeError) as exc:
-            raise UserError(f"cannot reach Ray at {ray_address or 'a new local instance'}: {exc}") from None
-        started_here = True
-    try:
-        # Ray retries a task whose worker died once (max_retries=1), then raises WorkerCrashedError.
-        remote = ray.remote(num_cpus=1, max_retries=1)(_ray_trial)
-        world_ref = ray.put(world)
-        capacity = max(1, workers, int(ray.cluster_resources().get("CPU", 1)))
-        pending = deque(specs)
-        in_flight: dict = {}
-        while pending or in_flight:
-            while pending and len(in_flight) < capacity:
-                spec = pending.popleft()
-                in_flight[remote.remote(spec, world_ref)] = (spec, time.monotonic())
-                started(spec)
-            done, _ = ray.wait(list(in_flight), num_returns=1, timeout=0.5)
-            for ref in done:
-                spec, _ = in_flight.pop(ref)
-                stamp = datetime.now(UTC).isoformat(timespec="seconds")
-                try:
-                    report(spec, ray.get(ref), None)
-                except WorkerCrashedError as exc:
-                    report(spec, TrialOutcome(spec.key, failure_result(
-                        "worker_crash", f"Ray worker died twice on this trial: {str(exc).splitlines()[0]}"),
-                        socket.gethostname(), stamp), None)
-                except TaskCancelledError:
-                    pass  # reported when cancelled
-                except RayTaskError as exc:
-                    cause = exc.cause if getattr(exc, "cause", None) is not None else exc
-                    report(spec, None, f"{type(cause).__name__}: {str(cause).splitlines()[0][:300]}")
-            now = time.monotonic()
-            for ref, (spec, submitted) in list(in_flight.items()):
-                limit = trial_wall_limit(spec.config) + BOOT_TIMEOUT_S
-                if now - submitted > limit:
-                    ray.cancel(ref, force=True)
-                    in_flight.pop(ref)
-                    report(spec, TrialOutcome(spec.key, failure_result(
-                        "planner_timeout", f"trial ran past its {limit:g} s wall-clock limit; task cancelled",
-                        limit), socket.gethostname(), datetime.now(UTC).isoformat(timespec="seconds")), None)
-    finally:
-        if started_here:
-            ray.shutdown()
-
-
-def _run_inline(specs: list[TrialSpec], world: World, report: Report, started: Started) -> None:
-    for spec in specs:
-        started(spec)
-        try:
-            report(spec, execute_trial(spec, world), None)
-        except Exception as exc:
-            report(spec, None, f"{type(exc).__name__}: {exc} [{_where(exc)}]")
 
 
 # -- the run ----------------------------------------------------------------------------------------
@@ -587,11 +219,11 @@ def run_trials(
 
             if todo:
                 if executor == "local":
-                    _run_local(todo, the_world, workers, report, view.started)
+                    run_local(todo, the_world, workers, report, view.started)
                 elif executor == "ray":
-                    _run_ray(todo, the_world, workers, ray_address, report, view.started)
+                    run_ray(todo, the_world, workers, ray_address, report, view.started)
                 else:
-                    _run_inline(todo, the_world, report, view.started)
+                    run_inline(todo, the_world, report, view.started)
         summary.rows = _rows_of(store, specs)
     finally:
         store.close()
@@ -698,6 +330,6 @@ def summary_table(summary: RunSummary):
 
 
 __all__ = [
-    "EXECUTORS", "RunSummary", "TrialOutcome", "TrialSpec", "execute_trial", "failure_result", "plan_trials",
-    "run_trials", "summary_table", "trial_seed",
+    "EXECUTORS", "RunSummary", "TrialOutcome", "TrialSpec", "plan_trials", "run_trials", "summary_table",
+    "trial_seed", "world_hash",
 ]

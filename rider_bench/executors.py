@@ -1,0 +1,231 @@
+"""Executors: where trials run. Each calls `started(spec)` and then `report(spec, outcome, error)`.
+
+* run_local: a pool of spawned worker processes; a worker that dies is replaced and its trial
+  retried once, then reported as worker_crash; a trial past its wall limit has its worker killed.
+* run_ray: one Ray task per trial (Ray retries a task whose worker died once).
+* run_inline: in this process, no isolation (debugging, fast tests).
+"""
+
+from __future__ import annotations
+
+import os
+import socket
+import time
+from collections import Counter, deque
+from collections.abc import Callable
+from dataclasses import dataclass
+from datetime import UTC, datetime
+
+from rider_bench.errors import UserError
+from rider_bench.trial_worker import (
+    TrialOutcome,
+    TrialSpec,
+    error_location,
+    execute_trial,
+    failure_result,
+    trial_wall_limit,
+    worker_main,
+)
+from rider_bench.worlds.world import World
+
+BOOT_TIMEOUT_S = 180.0  # a worker that has not started its trial by then is treated as dead
+
+
+Report = Callable[[TrialSpec, TrialOutcome | None, str | None], None]  # (spec, outcome, harness error)
+Started = Callable[[TrialSpec], None]
+
+
+@dataclass
+class _Slot:
+    process: object = None
+    conn: object = None
+    spec: TrialSpec | None = None
+    sent_at: float = 0.0
+    started_at: float | None = None
+
+
+def run_local(specs: list[TrialSpec], world: World, workers: int, report: Report, started: Started) -> None:
+    import multiprocessing as mp
+    from multiprocessing.connection import wait
+
+    ctx = mp.get_context("spawn")
+    os.environ.setdefault("OMP_NUM_THREADS", "1")  # inherited by spawned workers
+    pending: deque[TrialSpec] = deque(specs)
+    attempts: Counter = Counter()
+    slots = [_Slot() for _ in range(max(1, min(workers, len(specs))))]
+
+    def start(slot: _Slot) -> None:
+        parent_end, child_end = ctx.Pipe()
+        process = ctx.Process(target=worker_main, args=(child_end, world), daemon=True)
+        process.start()
+        child_end.close()
+        slot.process, slot.conn = process, parent_end
+
+    def stop(slot: _Slot, kill: bool) -> None:
+        if slot.process is None:
+            return
+        if kill:
+            slot.process.kill()
+        slot.process.join(timeout=10)
+        slot.conn.close()
+        slot.process = slot.conn = None
+
+    boot_failures = 0
+
+    def died(slot: _Slot) -> None:
+        nonlocal boot_failures
+        spec = slot.spec
+        code = slot.process.exitcode if slot.process is not None else None
+        booted = slot.started_at is not None
+        stop(slot, kill=True)
+        slot.spec = None
+        if not booted:
+            # The worker died before its trial began: not the planner's doing. Twice in a row is
+            # a broken set-up (typically a script that calls run_trials without a main guard).
+            boot_failures += 1
+            if boot_failures >= 2:
+                raise UserError(
+                    f"worker processes die while starting (exit code {code}); a script that calls "
+                    "run_trials with executor 'local' must do so under `if __name__ == '__main__':`"
+                )
+            pending.appendleft(spec)
+            return
+        attempts[spec.key] += 1
+        if attempts[spec.key] < 2:
+            pending.appendleft(spec)  # retry once, on a fresh worker
+        else:
+            report(spec, TrialOutcome(spec.key, failure_result(
+                "worker_crash", f"worker process died twice on this trial (exit code {code})"),
+                socket.gethostname(), datetime.now(UTC).isoformat(timespec="seconds")), None)
+
+    try:
+        while pending or any(s.spec is not None for s in slots):
+            for slot in slots:
+                if slot.spec is None and pending:
+                    if slot.process is None or not slot.process.is_alive():
+                        stop(slot, kill=True)
+                        start(slot)
+                    slot.spec = pending.popleft()
+                    slot.sent_at, slot.started_at = time.monotonic(), None
+                    slot.conn.send(slot.spec)
+            busy = [s for s in slots if s.spec is not None]
+            handles = [s.conn for s in busy] + [s.process.sentinel for s in busy]
+            wait(handles, timeout=0.5)
+            now = time.monotonic()
+            for slot in busy:
+                spec = slot.spec
+                message = None
+                try:
+                    if slot.conn.poll():
+                        message = slot.conn.recv()
+                except (EOFError, OSError):
+                    died(slot)
+                    continue
+                if message is not None:
+                    kind, payload = message
+                    if kind == "started":
+                        slot.started_at = now
+                        boot_failures = 0
+                        started(spec)
+                    else:
+                        slot.spec = None
+                        outcome, error = (payload, None) if kind == "done" else (None, payload)
+                        report(spec, outcome, error)
+                    continue
+                if not slot.process.is_alive():
+                    died(slot)
+                elif slot.started_at is None and now - slot.sent_at > BOOT_TIMEOUT_S:
+                    died(slot)
+                elif slot.started_at is not None and now - slot.started_at > trial_wall_limit(spec.config):
+                    stop(slot, kill=True)
+                    slot.spec = None
+                    limit = trial_wall_limit(spec.config)
+                    report(spec, TrialOutcome(spec.key, failure_result(
+                        "planner_timeout", f"trial ran past its {limit:g} s wall-clock limit; worker killed",
+                        limit), socket.gethostname(), datetime.now(UTC).isoformat(timespec="seconds")), None)
+    finally:
+        for slot in slots:
+            if slot.process is not None:
+                try:
+                    slot.conn.send(None)
+                except (BrokenPipeError, OSError):
+                    pass
+                slot.process.join(timeout=2)
+                if slot.process.is_alive():
+                    slot.process.kill()
+                stop(slot, kill=False)
+
+
+def _ray_trial(spec: TrialSpec, world: World) -> TrialOutcome:
+    os.environ.setdefault("OMP_NUM_THREADS", "1")
+    return execute_trial(spec, world)
+
+
+def run_ray(specs: list[TrialSpec], world: World, workers: int, ray_address: str | None,
+             report: Report, started: Started) -> None:
+    try:
+        import ray
+        from ray.exceptions import RayTaskError, TaskCancelledError, WorkerCrashedError
+    except ImportError:
+        raise UserError("--executor ray needs Ray: pip install -e '.[ray]'") from None
+
+    started_here = False
+    if not ray.is_initialized():
+        try:
+            if ray_address:
+                ray.init(address=ray_address, log_to_driver=False)
+            else:
+                ray.init(num_cpus=max(1, workers), include_dashboard=False, log_to_driver=False,
+                         runtime_env={"env_vars": {"OMP_NUM_THREADS": "1"}})
+        except (ConnectionError, ValueError, RuntimeError) as exc:
+            raise UserError(f"cannot reach Ray at {ray_address or 'a new local instance'}: {exc}") from None
+        started_here = True
+    try:
+        # Ray retries a task whose worker died once (max_retries=1), then raises WorkerCrashedError.
+        remote = ray.remote(num_cpus=1, max_retries=1)(_ray_trial)
+        world_ref = ray.put(world)
+        capacity = max(1, workers, int(ray.cluster_resources().get("CPU", 1)))
+        pending = deque(specs)
+        in_flight: dict = {}
+        while pending or in_flight:
+            while pending and len(in_flight) < capacity:
+                spec = pending.popleft()
+                in_flight[remote.remote(spec, world_ref)] = (spec, time.monotonic())
+                started(spec)
+            done, _ = ray.wait(list(in_flight), num_returns=1, timeout=0.5)
+            for ref in done:
+                spec, _ = in_flight.pop(ref)
+                stamp = datetime.now(UTC).isoformat(timespec="seconds")
+                try:
+                    report(spec, ray.get(ref), None)
+                except WorkerCrashedError as exc:
+                    report(spec, TrialOutcome(spec.key, failure_result(
+                        "worker_crash", f"Ray worker died twice on this trial: {str(exc).splitlines()[0]}"),
+                        socket.gethostname(), stamp), None)
+                except TaskCancelledError:
+                    pass  # reported when cancelled
+                except RayTaskError as exc:
+                    cause = exc.cause if getattr(exc, "cause", None) is not None else exc
+                    report(spec, None, f"{type(cause).__name__}: {str(cause).splitlines()[0][:300]}")
+            now = time.monotonic()
+            for ref, (spec, submitted) in list(in_flight.items()):
+                limit = trial_wall_limit(spec.config) + BOOT_TIMEOUT_S
+                if now - submitted > limit:
+                    ray.cancel(ref, force=True)
+                    in_flight.pop(ref)
+                    report(spec, TrialOutcome(spec.key, failure_result(
+                        "planner_timeout", f"trial ran past its {limit:g} s wall-clock limit; task cancelled",
+                        limit), socket.gethostname(), datetime.now(UTC).isoformat(timespec="seconds")), None)
+    finally:
+        if started_here:
+            ray.shutdown()
+
+
+def run_inline(specs: list[TrialSpec], world: World, report: Report, started: Started) -> None:
+    for spec in specs:
+        started(spec)
+        try:
+            report(spec, execute_trial(spec, world), None)
+        except Exception as exc:
+            report(spec, None, f"{type(exc).__name__}: {exc} [{error_location(exc)}]")
+

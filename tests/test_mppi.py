@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 import pytest
@@ -17,8 +18,12 @@ from rider_bench.methods.mppi_cost import (
     map_lookup,
 )
 from rider_bench.methods.mppi_model import SkidSteerModel
+from rider_bench.worlds.testing import flat_world
+from rider_bench.worlds.world import Obstacle
 
 from rider_bench.planner import ELEVATION_SHAPE, Action, Observation, Planner, RobotState, Task
+from rider_bench.sim.episode import Episode
+from rider_bench.trial import EpisodeConfig, TrialResult
 
 DT = 1.0 / 15.0
 FAR = np.array([20.0, 0.0])  # a waypoint beyond the map
@@ -190,3 +195,63 @@ def test_wall_ahead_makes_both_variants_turn_and_mppi_s_slower():
             torch.tensor([1.0, 0.0]))[..., :2])
         assert float(abs(y[0, -1])) > 1.0, cls.name  # the nominal plan leaves the straight line
         assert action.is_finite()
+
+
+# ---- behaviour in small simulated worlds -------------------------------------------------------
+WALL = Obstacle(kind="wall", shape="box", x=10.0, y=0.0, yaw=0.0, size=(0.4, 5.0, 1.5), color=(0.6, 0.3, 0.3))
+
+
+@dataclass
+class Drive:
+    result: TrialResult
+    min_clearance: float  # least ground-truth surface distance to any obstacle over the trial
+
+
+def drive(cls, world, seed: int = 0) -> Drive:
+    """One trial with the real settings, watching the ground-truth obstacle distances."""
+    planner = cls()
+    least = float("inf")
+    with Episode(world, EpisodeConfig(), seed) as episode:
+        task, obs = episode.reset()
+        planner.reset(task, seed)
+        while not episode.done:
+            outcome = episode.step(planner.act(obs))
+            obs = outcome.obs
+            if outcome.privileged.obstacle_distances.size:
+                least = min(least, float(outcome.privileged.obstacle_distances.min()))
+        return Drive(episode.result(), least)
+
+
+@pytest.fixture(scope="module")
+def wall_drives() -> dict[str, Drive]:
+    world = flat_world(route_length=20.0, obstacles=(WALL,))
+    return {cls.name: drive(cls, world) for cls in (MPPIS, MPPIG)}
+
+
+@pytest.fixture(scope="module")
+def open_drives() -> dict[str, Drive]:
+    world = flat_world(route_length=10.0)
+    return {cls.name: drive(cls, world) for cls in (MPPIS, MPPIG)}
+
+
+@pytest.mark.slow
+def test_both_go_around_a_wall_across_the_route(wall_drives):
+    for name, d in wall_drives.items():
+        assert d.result.reason == "goal", (name, d.result.reason, d.result.final_goal_distance)
+        assert d.result.n_clamped == 0, name  # the planner never asks for more than the limits
+        # The route runs straight through the 5 m wall: the body (0.69 m half-width) had to pass its end.
+        assert np.abs(d.result.path[:, 1]).max() > 2.5 + 0.69, name
+
+
+@pytest.mark.slow
+def test_mppi_s_keeps_a_larger_clearance_near_obstacles(wall_drives):
+    s, g = wall_drives["mppi-s"], wall_drives["mppi-g"]
+    assert s.min_clearance > g.min_clearance + 0.5, (s.min_clearance, g.min_clearance)
+    assert g.min_clearance > 0.6  # and MPPI-G still did not touch it (half the body width is 0.69 m)
+
+
+@pytest.mark.slow
+def test_mppi_g_is_faster_than_mppi_s_on_an_open_field(open_drives):
+    s, g = open_drives["mppi-s"], open_drives["mppi-g"]
+    assert s.result.reason == g.result.reason == "goal"
+    assert g.result.time < 0.8 * s.result.time, (g.result.time, s.result.time)

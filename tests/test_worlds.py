@@ -242,6 +242,18 @@ def test_invalid_toml_and_unknown_world(tmp_path: Path) -> None:
     assert str(info.value) == "unknown world 'swamp' (known: urban, marsh, or a path to a .toml spec)"
 
 
+def test_a_world_without_a_feasible_route_is_a_spec_error(tmp_path: Path) -> None:
+    text = resolve_spec_path("marsh").read_text()
+    extra = "coarse_margin_m = 3.0\nrobot_radius_m = 40.0\nmax_attempts = 2"
+    text = text.replace("coarse_margin_m = 3.0", extra)
+    path = tmp_path / "hopeless.toml"
+    path.write_text(text)
+    with pytest.raises(WorldSpecError) as info:
+        generate(load_spec(str(path)), "eval")
+    assert "route: no feasible route in 2 seeds" in str(info.value)
+    assert "\n" not in str(info.value)
+
+
 def test_a_user_toml_path_works(tmp_path: Path) -> None:
     text = resolve_spec_path("marsh").read_text()
     text = text.replace('name = "marsh"', 'name = "pocket_marsh"')

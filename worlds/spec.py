@@ -304,6 +304,8 @@ def _check_semantics(spec: WorldSpec, where: str) -> None:
         ordered("roads.spacing_m", spec.roads.spacing_m, 10.0)
         ordered("roads.width_m", spec.roads.width_m, 1.0)
     if spec.water is not None:
+        if spec.water.count < 0:
+            fail("water.count", "expected a non-negative integer")
         known_terrain("water.deep_terrain", spec.water.deep_terrain)
         known_terrain("water.shallow_terrain", spec.water.shallow_terrain)
         ordered("water.radius_m", spec.water.radius_m, 1.0)
@@ -315,6 +317,8 @@ def _check_semantics(spec: WorldSpec, where: str) -> None:
             )
         for f_name in ("height_m", "length_m", "width_m", "gap_m", "gap_offset_m"):
             ordered(f"relief.{name}.{f_name}", getattr(rel, f_name))
+        if rel.per_100m < 0 or rel.scatter < 0:
+            fail(f"relief.{name}", "per_100m and scatter must not be negative")
     for name, o in spec.obstacles.items():
         p = f"obstacles.{name}"
         if o.shape not in SHAPES:

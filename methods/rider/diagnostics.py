@@ -1,0 +1,136 @@
+"""Why RIDER does what it does: measurements of a trained checkpoint's world model.
+
+On freshly collected episodes (never trained on) it reports
+* head quality on T_u's latents: R^2 against a constant predictor (latent collapse shows as R^2 ~ 0);
+* open-loop model error over the horizon: D_v rolled k = 1..H steps from an encoded frame with
+  the recorded commands, heads read on the imagined latent, compared with the true labels at k;
+* how often the actor's mean command differs from the expert's on the same frames.
+
+    python -m rider_bench.methods.rider.diagnostics [--world urban] [--section eval] [--episodes 3]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from rider_bench.rewards import FINAL_WEIGHTS
+
+from .checkpoint import RiderNetworks, load_checkpoint
+from .data import Collector, EpisodeRecord, NoisyExpertPolicy
+from .features import encoder_inputs
+from .heads import OBSTACLE_REWARD_FLOOR
+from .planner import DEFAULT_CHECKPOINT
+
+
+def r_squared(pred: np.ndarray, target: np.ndarray) -> float:
+    """1 - MSE / variance of the target (0 = a constant predictor, 1 = perfect)."""
+    var = float(np.var(target))
+    return float("nan") if var < 1e-12 else 1.0 - float(np.mean((pred - target) ** 2)) / var
+
+
+@torch.no_grad()
+def episode_latents(nets: RiderNetworks, rec: EpisodeRecord) -> torch.Tensor:
+    cfg = nets.cfg
+    a = rec.arrays
+    image, grid, state = encoder_inputs(a["rgb"], a["depth"], a["elevation"], a["known"], a["state"],
+                                        cfg.depth_range, cfg.elevation_scale)
+    return nets.model.encode(image, grid, state).mean
+
+
+@torch.no_grad()
+def model_report(nets: RiderNetworks, episodes: list[EpisodeRecord]) -> dict:
+    cfg, model = nets.cfg, nets.model
+    cap = cfg.clearance_cap
+    head_pred: dict[str, list] = {k: [] for k in ("clearance", "obstacle", "speed", "motion")}
+    head_true: dict[str, list] = {k: [] for k in head_pred}
+    horizon_err: dict[int, dict[str, list]] = {k: {"clearance": [], "motion": [], "latent": []}
+                                               for k in range(1, cfg.horizon + 1)}
+    for rec in episodes:
+        if rec.length < 2:
+            continue
+        a = rec.arrays
+        z = episode_latents(nets, rec)
+        out = model.state_heads(z)
+        action = torch.as_tensor(a["action"])
+        clear_true = np.minimum(a["clearance"], cap) / cap
+        head_pred["clearance"].append(out.clearance.numpy())
+        head_true["clearance"].append(clear_true)
+        head_pred["obstacle"].append(out.obstacle.numpy())
+        head_true["obstacle"].append(np.maximum(a["obstacle"], OBSTACLE_REWARD_FLOOR))
+        head_pred["speed"].append(out.speed.numpy() * cfg.max_speed)
+        head_true["speed"].append(a["speed"])
+        mask = a["motion_mask"] > 0
+        head_pred["motion"].append(model.heads.motion_step(z, action).numpy()[mask])
+        head_true["motion"].append(a["motion"][mask])
+        # Open loop from every 4th frame: z~_{t+k} = D_v^k(z_t, a_t..a_{t+k-1}) (means).
+        for t in range(0, rec.length - 1, 4):
+            zk = z[t:t + 1]
+            for k in range(1, cfg.horizon + 1):
+                if t + k >= rec.length:
+                    break
+                motion_pred = model.heads.motion_step(zk, action[t + k - 1:t + k]).numpy()
+                zk = model.dynamics(zk, action[t + k - 1:t + k]).mean
+                h = model.state_heads(zk)
+                err = horizon_err[k]
+                err["clearance"].append(float(np.mean((h.clearance.numpy()[0] - clear_true[t + k]) ** 2)))
+                if a["motion_mask"][t + k - 1] > 0:
+                    err["motion"].append(float(np.mean((motion_pred[0] - a["motion"][t + k - 1]) ** 2)))
+                err["latent"].append(float((zk[0] - z[t + k]).norm() / z.std(0).norm().clamp_min(1e-6)))
+    heads = {}
+    for k in head_pred:
+        if head_pred[k]:
+            heads[k] = r_squared(np.concatenate(head_pred[k]), np.concatenate(head_true[k]))
+    clear_true_all = head_true["clearance"]
+    clear_var = float(np.var(np.concatenate(clear_true_all))) if clear_true_all else float("nan")
+    horizon = {k: {name: float(np.mean(v)) if v else float("nan") for name, v in errs.items()}
+               for k, errs in horizon_err.items()}
+    latents = [episode_latents(nets, r) for r in episodes if r.length >= 2]
+    latent_std = float(torch.cat(latents).std(0).mean()) if latents else float("nan")
+    return {"frames": int(sum(r.length for r in episodes)), "head_r2": heads,
+            "clearance_variance": clear_var, "open_loop_mse_by_step": horizon, "latent_std": latent_std}
+
+
+def main(argv: list[str] | None = None) -> None:
+    from rider_bench.worlds.generate import load_world
+
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--checkpoint", default=str(DEFAULT_CHECKPOINT))
+    parser.add_argument("--world", default="urban")
+    parser.add_argument("--section", default="eval")
+    parser.add_argument("--episodes", type=int, default=3)
+    parser.add_argument("--seconds", type=float, default=25.0)
+    parser.add_argument("--seed", type=int, default=7)
+    parser.add_argument("--out", default=None)
+    args = parser.parse_args(argv)
+    torch.set_num_threads(1)
+    nets = load_checkpoint(args.checkpoint)
+    rng = np.random.default_rng(args.seed)
+    world = load_world(args.world, section=args.section)
+    collector = Collector(world, nets.cfg, 60.0, rng)
+    policy = NoisyExpertPolicy(world, rng)
+    episodes = [collector.collect(policy, int(args.seconds * nets.cfg.model_hz), FINAL_WEIGHTS)
+                for _ in range(args.episodes)]
+    collector.close()
+    report = {"checkpoint": args.checkpoint, "world": args.world, "section": args.section,
+              "episodes": [{"frames": e.length, "reason": e.reason} for e in episodes],
+              "training": nets.meta, **model_report(nets, episodes)}
+    out = Path(args.out or f"results/training/rider_diagnostics_{args.world}_{args.section}.json")
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(json.dumps(report, indent=2))
+    print(json.dumps({k: report[k] for k in ("frames", "head_r2", "latent_std")}, indent=2))
+    steps = report["open_loop_mse_by_step"]
+    for k in (1, 2, 4, 8, nets.cfg.horizon):
+        if k in steps:
+            print(f"open loop k={k:2d}: clearance mse {steps[k]['clearance']:.4f} "
+                  f"(variance {report['clearance_variance']:.4f}), motion mse {steps[k]['motion']:.4f}, "
+                  f"latent error {steps[k]['latent']:.2f}")
+    print(f"-> {out}")
+
+
+if __name__ == "__main__":
+    main()

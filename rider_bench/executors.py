@@ -162,7 +162,7 @@ def _ray_trial(spec: TrialSpec, world: World) -> TrialOutcome:
 
 
 def run_ray(specs: list[TrialSpec], world: World, workers: int, ray_address: str | None,
-             report: Report, started: Started) -> None:
+            report: Report, started: Started) -> None:
     try:
         import ray
         from ray.exceptions import RayTaskError, TaskCancelledError, WorkerCrashedError

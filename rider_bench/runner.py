@@ -190,7 +190,9 @@ def run_trials(
         raise UserError(f"a planner is named twice in {','.join(planners)}")
     for name in planners:
         resolve(name)  # unknown names fail before the slow steps
-    store = Store(db)  # so does a bad --db
+    if Path(db) == DEFAULT_DB:
+        DEFAULT_DB.parent.mkdir(parents=True, exist_ok=True)  # only the default folder is made
+    store = Store(db)  # a bad --db fails before the slow steps too
     try:
         identities = [_identify(name, checkpoint) for name in planners]  # a bad checkpoint fails fast
         the_world = _load_world(world, section, route_length)

@@ -15,8 +15,9 @@ from scipy import ndimage
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import dijkstra
 
-from .grid import Grid
+from .grid import Grid, footprint
 from .spec import RouteSpec
+from .world import World
 
 
 class RouteError(RuntimeError):
@@ -218,10 +219,8 @@ def check_route(grid: Grid, free: np.ndarray, waypoints: np.ndarray, route: Rout
     return None
 
 
-def world_drivable(world, route: RouteSpec) -> np.ndarray:  # noqa: ANN001 (World: avoid an import cycle)
+def world_drivable(world: World, route: RouteSpec) -> np.ndarray:
     """The drivable mask of a finished World (deep water, obstacle footprints and steps), for checks."""
-    from .grid import footprint
-
     grid = Grid(world.resolution, world.origin, world.shape)
     deep_ids = [i for i, c in enumerate(world.classes) if c.deep_water]
     hard = np.isin(world.terrain, deep_ids)

@@ -325,6 +325,8 @@ def _check_semantics(spec: WorldSpec, where: str) -> None:
             fail(f"{p}.shape", f"expected one of {', '.join(SHAPES)}, got {o.shape!r}")
         if o.placement not in PLACEMENTS:
             fail(f"{p}.placement", f"expected one of {', '.join(PLACEMENTS)}, got {o.placement!r}")
+        if o.coarse and o.placement in ("route", "route_crossing"):
+            fail(f"{p}.coarse", "obstacles placed along the route cannot be on the satellite map")
         if o.placement in ("block", "block_edge", "roadside") and spec.roads is None:
             fail(f"{p}.placement", f"{o.placement!r} needs a [roads] table")
         ordered(f"{p}.height_m", o.height_m, 0.01)

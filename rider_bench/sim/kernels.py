@@ -50,12 +50,16 @@ def _ground(h, fx, fy):
 
 
 @njit(cache=True, fastmath=True)
-def march_terrain(h, x0, y0, inv_res, ox, oy, oz, dirs, max_range, lo, hi, step_cells, out):
+def march_terrain(h, bmax, block, x0, y0, inv_res, ox, oy, oz, dirs, max_range, lo, hi, step_cells, out):
     """First ground crossing along each unit ray (inf where none within max_range).
 
     Rays are marched only where they lie between the lowest (lo) and highest (hi) nearby
     ground, `step_cells` grid cells at a time horizontally, then refined by bisection.
+    `bmax` holds the highest ground of each `block` x `block` cell tile (grown by one cell,
+    for the bilinear reach): a ray that stays above its tile's maximum jumps to the tile's
+    edge in one step.
     """
+    brows, bcols = bmax.shape
     for i in range(dirs.shape[0]):
         out[i] = np.inf
         dx, dy, dz = dirs[i, 0], dirs[i, 1], dirs[i, 2]
@@ -85,7 +89,29 @@ def march_terrain(h, x0, y0, inv_res, ox, oy, oz, dirs, max_range, lo, hi, step_
             continue
         t1 = t0
         while t1 < tb:
-            t1 = min(t1 + dt, tb)
+            fx, fy = fx0 + fdx * t0, fy0 + fdy * t0
+            bx = min(max(int(fx / block), 0), bcols - 1)
+            by = min(max(int(fy / block), 0), brows - 1)
+            # Ray parameter where it leaves this tile.
+            tx = np.inf
+            if fdx > 1e-12:
+                tx = ((bx + 1) * block - fx) / fdx
+            elif fdx < -1e-12:
+                tx = (fx - bx * block) / -fdx
+            ty = np.inf
+            if fdy > 1e-12:
+                ty = ((by + 1) * block - fy) / fdy
+            elif fdy < -1e-12:
+                ty = (fy - by * block) / -fdy
+            t_exit = t0 + min(tx, ty) + 1e-6
+            if t_exit > t0 + dt and min(oz + dz * t0, oz + dz * min(t_exit, tb)) > bmax[by, bx]:
+                t1 = min(t_exit, tb)
+                g1 = oz + dz * t1 - _ground(h, fx0 + fdx * t1, fy0 + fdy * t1)
+                if g1 > 0.0:
+                    t0, g0 = t1, g1
+                    continue
+            else:
+                t1 = min(t0 + dt, tb)
             g1 = oz + dz * t1 - _ground(h, fx0 + fdx * t1, fy0 + fdy * t1)
             if g1 <= 0.0:
                 for _ in range(4):

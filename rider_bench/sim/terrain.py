@@ -17,6 +17,7 @@ class TerrainGrid:
     """Vectorised nearest-cell lookups of height, terrain class and ground normal."""
 
     KERNEL_STEP_CELLS = 1.0  # compiled march: one grid cell per step, then bisection
+    BLOCK = 8  # cells per side of the tiles whose maximum height lets rays skip ahead
     use_kernels = True  # False forces the numpy path (used to compare the two)
 
     def __init__(self, world: World) -> None:
@@ -34,6 +35,7 @@ class TerrainGrid:
         gy, gx = np.gradient(self.heights, self.resolution)
         n = np.stack([-gx, -gy, np.ones_like(gx)], axis=-1)
         self.flat_normals = (n / np.linalg.norm(n, axis=-1, keepdims=True)).reshape(-1, 3).astype(np.float32)
+        self.block_max = _block_max(self.heights, self.BLOCK)
         self.min_height = float(self.heights.min())
         self.max_height = float(self.heights.max())
 
@@ -89,7 +91,8 @@ class TerrainGrid:
         # A margin so rays meeting perfectly flat ground (lo == hi) still get a bracket.
         lo, hi = lo - 0.02, hi + 0.02
         if kernels.AVAILABLE and self.use_kernels:
-            kernels.march_terrain(self.heights, self.origin_x, self.origin_y, self.inv_resolution, ox, oy, oz,
+            kernels.march_terrain(self.heights, self.block_max, self.BLOCK, self.origin_x, self.origin_y,
+                                  self.inv_resolution, ox, oy, oz,
                                   np.ascontiguousarray(dirs, dtype=np.float64), float(max_range), lo, hi,
                                   self.KERNEL_STEP_CELLS, result)
             return result
@@ -158,3 +161,15 @@ class TerrainGrid:
         est = t0 + (t1 - t0) * np.clip(g0 / denom, 0.0, 1.0)
         out[rows] = np.where(at_start, t[rows, 0], est)
         return out
+
+
+def _block_max(heights: np.ndarray, block: int) -> np.ndarray:
+    """Highest height of each block x block tile, grown by one cell on every side (bilinear reach)."""
+    from scipy.ndimage import maximum_filter
+
+    grown = maximum_filter(heights, size=3, mode="nearest")
+    rows, cols = heights.shape
+    br, bc = -(-rows // block), -(-cols // block)
+    padded = np.full((br * block, bc * block), -np.inf, dtype=np.float32)
+    padded[:rows, :cols] = grown
+    return padded.reshape(br, block, bc, block).max(axis=(1, 3))

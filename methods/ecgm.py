@@ -184,10 +184,11 @@ def train(world: str = "urban", section: str = "train", budget: str = "full", ou
         logs = drive_episodes(worlds, planner, seed + 1000 * (r + 1), None, progress=progress,
                               label=f"ECGM round {r + 1}")
         planner.recording = None
-        if len(samples) < 10:
-            raise RuntimeError(f"ECGM round {r + 1} collected only {len(samples)} frames")
-        err = samples.tracking_error()
         wins = sum(log.result.success for log in logs)
+        if len(samples) < 30:  # the rollout ended at once (e.g. a collision): nothing to refit on
+            history.append((r + 1, float("nan"), float("nan"), len(samples), wins))
+            continue
+        err = samples.tracking_error()
         history.append((r + 1, float(err[0]), float(err[1]), len(samples), wins))
         planner.offset = fit_offset_model(samples, cfg)
 
@@ -199,7 +200,8 @@ def train(world: str = "urban", section: str = "train", budget: str = "full", ou
         meta[f"round{r}_tracking_error_omega"] = eo
         meta[f"round{r}_frames"] = n
         meta[f"round{r}_successes"] = wins
-    assert planner.offset is not None
+    if planner.offset is None:
+        raise RuntimeError("ECGM: no rollout round collected enough frames to fit the offset model")
     save_checkpoint(out, "ecgm", {"expected": expected, "offset": planner.offset}, meta)
 
     table = Table(title="ECGM rounds: tracking error |expected - executed| of each rollout round")

@@ -1,5 +1,6 @@
 """TRAL / ECGM: the offset model under synthetic slip, checkpoints, and a tiny real training run."""
 
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -162,3 +163,22 @@ def test_quick_training_gives_checkpoints_that_complete_a_short_trial(quick_chec
     ecgm_planner = ECGMPlanner(checkpoint=ecgm_path)
     assert ecgm_planner.meta["rounds"] == 1
     assert ecgm_planner.offset.weights.shape == (len(OFFSET_NAMES), 2)
+
+
+def test_route_features_follow_the_route_polyline():
+    route = np.array([[0.0, 0.0], [20.0, 0.0], [20.0, 20.0]])
+    task = Task(world="synthetic", section="test", waypoints=route, start_pose=np.zeros(3))
+    fx = FeatureExtractor()
+    fx.reset(15.0, task)
+    rng = np.random.default_rng(0)
+    base = _obs(0.0, 1.0, 0.0, False, rng)
+
+    # Robot 1 m left of the first leg, facing along it, 4 m before the corner.
+    state = replace(base.state, position=np.array([16.0, 1.0, 0.0]))
+    x = fx.features(replace(base, state=state), Action(1.0, 0.0))
+    f = dict(zip(FEATURE_NAMES, x, strict=True))
+    assert f["route_cross_track"] == pytest.approx(1.0)
+    assert f["route_bearing_3m"] == pytest.approx(np.arctan2(-1.0, 3.0))
+    assert f["route_bearing_6m"] > 0.0  # the route turns left 4 m ahead
+    assert f["route_turn_ahead"] == pytest.approx(np.pi / 2)
+    assert f["route_heading_error"] == pytest.approx(0.0)

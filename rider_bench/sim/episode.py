@@ -219,7 +219,8 @@ class Episode:
         roll = math.atan2(2.0 * (qw * qx + qy * qz), 1.0 - 2.0 * (qx * qx + qy * qy))
         pitch = math.asin(max(-1.0, min(1.0, 2.0 * (qw * qy - qz * qx))))
         limit = math.radians(self.config.flip_angle_deg)
-        if abs(roll) > limit or abs(pitch) > limit:
+        # Falling off the edge of the world's heightfield also counts as a flip.
+        if abs(roll) > limit or abs(pitch) > limit or pos[2] < self.terrain.min_height - 2.0:
             self._end("flip")
             return True
         if self.deep_water[self.terrain.class_at_point(pos[0], pos[1])]:

@@ -98,11 +98,25 @@ def plot_trajectories(world: World, trials: pd.DataFrame, out: Path, title: str 
         ax.legend(loc="upper right", fontsize=8, framealpha=0.85)
         if map_legend is not None:
             ax.add_artist(map_legend)  # a second legend() call would otherwise drop the map's key
+    _mark_shortened_goal(ax, world, trials)
     _zoom_to_paths(ax, world, trials)
     heading = title or f"{world.name} ({world.section}): {len(trials)} trials; x marks a failure"
     ax.set_title(f"{heading}\n{ax.get_title()}", fontsize=10)
     fig.tight_layout(rect=(0.0, 0.0, 0.86, 1.0))  # the map's key sits right of the axes
     return _save(fig, out)
+
+
+def _mark_shortened_goal(ax, world: World, trials: pd.DataFrame) -> None:
+    """Runs with --route-length end short of the map's goal: mark where they ended."""
+    if "route_length" not in trials or trials.empty:
+        return
+    length = float(trials["route_length"].astype(float).max())
+    if not np.isfinite(length) or length >= world.route_length - 0.5:
+        return
+    end = world.truncated(length).route[-1]
+    ax.plot(*end, marker="*", ms=14, color="gold", mec="black", zorder=8)
+    ax.annotate(f"goal at {length:.0f} m", end, xytext=(5, -12), textcoords="offset points", fontsize=8,
+                zorder=8)
 
 
 def _zoom_to_paths(ax, world: World, trials: pd.DataFrame, pad: float = 15.0) -> None:

@@ -47,6 +47,13 @@ class ObsRateStudy:
     files: list[Path]
 
 
+def _format_rate(hz: float) -> str:
+    """Hz with a decimal where it decides 'keeps up' (14.96 must not print as 15)."""
+    if not np.isfinite(hz):
+        return "-"
+    return f"{hz:.1f}" if hz < 100 else f"{hz:.0f}"
+
+
 def _format_ms(value: float) -> str:
     return "-" if not np.isfinite(value) else f"{value:.2f}"
 
@@ -89,7 +96,7 @@ def build_obs_rate_table(
             format_mean_std(row["tt_mean"], row["tt_std"], s),
             f"{row['achieved_control_hz']:.1f}",
             f"{_format_ms(row['act_ms_frame_p50'])} / {_format_ms(row['act_ms_none_p50'])}",
-            "-" if not np.isfinite(realtime) else f"{realtime:.0f}", keeps_up,
+            _format_rate(realtime), keeps_up,
             ", ".join(f"{reason} {count}" for reason, count in failure_breakdown(row).items()) or "-",
         ])
         record = {"world": world, "section": section, "method": display_name(row["planner"])}

@@ -48,10 +48,10 @@ class ObsRateStudy:
 
 
 def _format_rate(hz: float) -> str:
-    """Hz with a decimal where it decides 'keeps up' (14.96 must not print as 15)."""
+    """Hz rounded down, with a decimal under 100 Hz, so 14.96 never prints as a rate of 15."""
     if not np.isfinite(hz):
         return "-"
-    return f"{hz:.1f}" if hz < 100 else f"{hz:.0f}"
+    return f"{np.floor(hz * 10) / 10:.1f}" if hz < 100 else f"{np.floor(hz):.0f}"
 
 
 def _format_ms(value: float) -> str:

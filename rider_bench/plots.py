@@ -159,15 +159,24 @@ def read_training_log(log_csv: Path) -> pd.DataFrame:
     return log
 
 
+def curriculum_shifts(log: pd.DataFrame) -> list[float]:
+    """Episodes where the curriculum moves on: a stage column changes, or else the eq. (2)
+    weights (lambda_1..3) change."""
+    stage_col = next((c for c in STAGE_COLUMNS if c in log.columns), None)
+    if stage_col is not None:
+        stages = [str(v) for v in log[stage_col]]
+    elif all(f"lambda_{k}" in log.columns for k in (1, 2, 3)):
+        stages = [str(t) for t in log[["lambda_1", "lambda_2", "lambda_3"]].round(6).itertuples(index=False)]
+    else:
+        return []
+    return [float(log["episode"].iloc[i]) for i in range(1, len(stages)) if stages[i] != stages[i - 1]]
+
+
 def plot_training(log_csv: Path, out: Path) -> Path:
     """The paper's Fig. 3: five panels against episode, raw values faint, smoothed line on top."""
     log = read_training_log(log_csv)
     fig = _figure(TRAINING_SIZE)
-    stage_col = next((c for c in STAGE_COLUMNS if c in log.columns), None)
-    shifts = []
-    if stage_col is not None:
-        stages = log[stage_col].to_numpy()
-        shifts = [log["episode"].iloc[i] for i in range(1, len(stages)) if stages[i] != stages[i - 1]]
+    shifts = curriculum_shifts(log)
     for k, (column, title) in enumerate(TRAINING_PANELS):
         ax = fig.add_subplot(1, len(TRAINING_PANELS), k + 1)
         ax.set_title(title, fontsize=10)

@@ -69,6 +69,14 @@ def test_training_log_mistakes_are_one_line_user_errors(tmp_path):
         plots.plot_training(bad, tmp_path / "x.png")
 
 
+def test_curriculum_shifts_from_stage_or_weights():
+    assert plots.curriculum_shifts(_training_log(9)) == [3.0, 6.0]
+    weights = pd.DataFrame({"episode": [0, 1, 2, 3], "lambda_1": [0.1, 0.1, 0.1, 0.4],
+                            "lambda_2": [0.7, 0.4, 0.4, 0.2], "lambda_3": [0.2, 0.5, 0.5, 0.4]})
+    assert plots.curriculum_shifts(weights) == [1.0, 3.0]
+    assert plots.curriculum_shifts(weights.drop(columns="lambda_3")) == []
+
+
 def test_smoothing_is_a_centred_rolling_mean():
     values = pd.Series([0.0, 0.0, 3.0, 0.0, 0.0])
     assert list(plots.smooth(values, window=3)) == pytest.approx([0.0, 1.0, 1.0, 1.0, 0.0])

@@ -35,7 +35,7 @@ class SamplerSettings:
     lambda_: float = 1.0  # temperature (cost-seconds): a sample 3 worse keeps e^-3 of the weight
     control_cost_fraction: float = 0.02  # gamma / lambda: a light zero-control prior (measured, docs/mppi.md)
     min_speed: float = -1.0  # m/s; a little reverse lets the robot back out of a dead end
-    warmup_iterations: int = 10  # extra updates on the first frame: the plan starts from a standstill
+    warmup_iterations: int = 10  # updates in reset(), before any frame: the plan starts from a standstill
     bound_margin: float = 0.5  # samples may go this far past the limits (the model clamps them), so
     # clipping at a limit does not drag the weighted mean of samples at full speed below it
 
@@ -118,8 +118,12 @@ class MPPIPlanner:
         pose = np.asarray(task.start_pose, dtype=float)
         # Until the first frame: a local frame at the start pose, no map, aim at the first waypoint.
         self._state = torch.zeros(STATE_DIM)
-        self._warm_up = True
         self.cost.target = _as_tensor(_to_local(task.waypoints[min(1, len(task.waypoints) - 1)], pose))
+        # Refine the cold (all-zero) nominal plan toward the first waypoint here, where no per-act
+        # time limit applies; no shift: no time passes.
+        for _ in range(s.warmup_iterations):
+            self._mppi.command(self._state[3:], shift_nominal_trajectory=False)
+        self._first_frame = True
 
     def act(self, obs: Observation | None) -> Action:
         if self._mppi is None or self._task is None:
@@ -127,11 +131,10 @@ class MPPIPlanner:
         if obs is not None:
             self._start_frame(obs)
         self.cost.start = self._state[:3]
-        if self._warm_up:
-            # Refine the cold (all-zero) nominal plan before acting on it; no shift: no time passes.
-            for _ in range(self.sampler.warmup_iterations):
-                self._mppi.command(self._state[3:], shift_nominal_trajectory=False)
-            self._warm_up = False
+        if self._first_frame and obs is not None:
+            # One more refinement now that the plan can see the map; no shift: no time passes.
+            self._mppi.command(self._state[3:], shift_nominal_trajectory=False)
+            self._first_frame = False
         control = self.model.command_for(self._mppi.command(self._state[3:]), self._state)
         # The command executes for one control period: the next tick starts where the model says.
         self._state = self.model.predict(self._state, control)

@@ -16,6 +16,7 @@ MPPI-S and MPPI-G share everything here except the numbers in :class:`CostWeight
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass, field
+from functools import cache
 
 import numpy as np
 import torch
@@ -207,12 +208,25 @@ def build_cost_map(elevation: np.ndarray, known: np.ndarray, weights: CostWeight
 
 
 def _interpolate_fine(coarse: np.ndarray) -> np.ndarray:
-    """Elevation-grid values -> fine grid by bilinear interpolation between cell centres."""
-    rows, cols = FINE_SHAPE
-    ri = (np.arange(rows) + 0.5) / FINE_FACTOR - 0.5
-    ci = (np.arange(cols) + 0.5) / FINE_FACTOR - 0.5
-    grid = np.meshgrid(ri, ci, indexing="ij")
-    return ndimage.map_coordinates(coarse, grid, order=1, mode="nearest")
+    """Elevation-grid values -> fine grid by bilinear interpolation between cell centres.
+
+    Done as two gathers and blends (no BLAS call: its thread pool costs more than the work).
+    """
+    (r_lo, r_frac), (c_lo, c_frac) = _interpolation_weights()
+    along_rows = coarse[r_lo] * (1.0 - r_frac)[:, None] + coarse[r_lo + 1] * r_frac[:, None]
+    return along_rows[:, c_lo] * (1.0 - c_frac) + along_rows[:, c_lo + 1] * c_frac
+
+
+@cache
+def _interpolation_weights() -> tuple[tuple[np.ndarray, np.ndarray], ...]:
+    """Per axis: the lower coarse neighbour of each fine cell centre and the weight of the upper one."""
+
+    def along(n_coarse: int) -> tuple[np.ndarray, np.ndarray]:
+        pos = np.clip((np.arange(n_coarse * FINE_FACTOR) + 0.5) / FINE_FACTOR - 0.5, 0.0, n_coarse - 1.0)
+        lo = np.minimum(np.floor(pos).astype(int), n_coarse - 2)
+        return lo, pos - lo
+
+    return along(ELEVATION_SHAPE[0]), along(ELEVATION_SHAPE[1])
 
 
 def _upsample(coarse: np.ndarray) -> np.ndarray:
@@ -222,20 +236,32 @@ def _upsample(coarse: np.ndarray) -> np.ndarray:
 
 def footprint_max(point: np.ndarray) -> np.ndarray:
     """(HEADING_BINS, *PADDED_SHAPE) worst point cost under the circles of a body centred in each cell."""
-    reach = int(np.ceil(max(np.hypot(dx, dy) for dx, dy in FOOTPRINT_CIRCLES_M) / FINE_RESOLUTION)) + 1
+    reach, shifts = _footprint_shifts()
     edged = np.pad(point, reach, mode="edge")  # beyond the ring stays "off the map"
     rows, cols = point.shape
-    out = np.full((HEADING_BINS, rows, cols), -np.inf, dtype=np.float32)
+    out = np.empty((HEADING_BINS, rows, cols), dtype=np.float32)
     half = HEADING_BINS // 2
     for b in range(half):
-        c, s = np.cos(b * 2.0 * np.pi / HEADING_BINS), np.sin(b * 2.0 * np.pi / HEADING_BINS)
-        for dx, dy in FOOTPRINT_CIRCLES_M:
-            di = int(round((c * dx - s * dy) / FINE_RESOLUTION))  # robot-frame offset rotated to the heading
-            dj = int(round((s * dx + c * dy) / FINE_RESOLUTION))
+        (di, dj), *others = shifts[b]
+        np.copyto(out[b], edged[reach + di:reach + di + rows, reach + dj:reach + dj + cols])
+        for di, dj in others:
             np.maximum(out[b], edged[reach + di:reach + di + rows, reach + dj:reach + dj + cols], out=out[b])
     # The circles sit symmetrically about the centre, so the opposite heading covers the same cells.
     out[half:] = out[:half]
     return out
+
+
+@cache
+def _footprint_shifts() -> tuple[int, list[list[tuple[int, int]]]]:
+    """Fine-cell offsets of the footprint circles for each heading bin, and the largest one."""
+    shifts = []
+    for b in range(HEADING_BINS):
+        c, s = np.cos(b * 2.0 * np.pi / HEADING_BINS), np.sin(b * 2.0 * np.pi / HEADING_BINS)
+        # Robot-frame circle offsets rotated to the heading, in fine cells (rows along x, cols along y).
+        shifts.append([(round((c * dx - s * dy) / FINE_RESOLUTION),
+                        round((s * dx + c * dy) / FINE_RESOLUTION)) for dx, dy in FOOTPRINT_CIRCLES_M])
+    reach = max(max(abs(di), abs(dj)) for bin_shifts in shifts for di, dj in bin_shifts)
+    return reach, shifts
 
 
 def map_lookup(cost_map: CostMap, x: torch.Tensor, y: torch.Tensor,

@@ -15,7 +15,6 @@ from __future__ import annotations
 from functools import cache
 
 import numpy as np
-from scipy import ndimage
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import dijkstra
 
@@ -61,8 +60,8 @@ def _cell_centres() -> tuple[np.ndarray, np.ndarray]:
 def cost_to_go(blocked: np.ndarray, target: np.ndarray) -> np.ndarray:
     """ELEVATION_SHAPE metres from each cell to `target` (robot frame) through unblocked cells.
 
-    Blocked cells get the value of their nearest free cell plus the distance to it, so the field
-    still points the way out of them; if everything is blocked the straight-line distance is used.
+    Blocked and unreachable cells get the largest reachable value; if nothing is reachable the
+    straight-line distance is used.
     """
     rows, cols = ELEVATION_SHAPE
     n = rows * cols
@@ -92,7 +91,6 @@ def cost_to_go(blocked: np.ndarray, target: np.ndarray) -> np.ndarray:
     reachable = np.isfinite(dist)
     if not reachable.any():
         return straight
-    # Unreachable and blocked cells: nearest reachable cell's value plus the way to it.
-    gap, (ni, nj) = ndimage.distance_transform_edt(~reachable, sampling=ELEVATION_RESOLUTION,
-                                                   return_indices=True)
-    return np.where(reachable, dist, dist[ni, nj] + gap)
+    # Blocked and enclosed cells: a plateau at the farthest reachable value. The body cost is
+    # lethal there anyway; the plateau only keeps the field finite.
+    return np.where(reachable, dist, dist[reachable].max())

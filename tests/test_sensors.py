@@ -121,3 +121,13 @@ def test_sensor_noise_follows_the_trial_seed():
     ep.close()
     assert not np.array_equal(a.lidar, c.lidar)
     assert np.abs(a.lidar - c.lidar).max() < 0.3  # noise, not a different scene
+
+
+def test_chase_view_renders_the_robot_for_videos():
+    from rider_bench.sim.video import chase_image
+
+    with Episode(flat_world(10.0), CFG, seed=0) as ep:
+        ep.reset()
+        img = chase_image(ep, width=64, height=48)
+    assert img.shape == (48, 64, 3) and img.dtype == np.uint8
+    assert img.std() > 10  # the robot and the ground, not a blank frame

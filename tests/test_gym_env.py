@@ -173,6 +173,19 @@ def test_learned_model_loads_as_a_planner_and_completes_a_trial(quick_checkpoint
     np.testing.assert_allclose(first.path, again.path)  # mean actions: same seed, same trial
 
 
+def test_shipped_checkpoint_loads_and_gives_a_bounded_action():
+    planner = SB3PPOPlanner()  # methods/checkpoints/sb3_ppo.pt, as `rider-bench run` builds it
+    assert planner.training["world"] == "urban" and planner.training["section"] == "train"
+    from rider_bench.sim.episode import Episode
+
+    with Episode(flat_world(route_length=12.0), EpisodeConfig()) as episode:
+        task, obs = episode.reset(seed=0)
+        planner.reset(task, seed=0)
+        first, repeated = planner.act(obs), planner.act(None)
+    assert first.is_finite() and abs(first.v) <= task.max_speed and abs(first.omega) <= task.max_omega
+    assert repeated == first  # no new frame: the same frame again, and mean actions
+
+
 def test_mismatched_checkpoint_is_one_line_user_error(quick_checkpoint, tmp_path):
     bad = tmp_path / "bad.pt"
     bad.write_bytes(quick_checkpoint.read_bytes())

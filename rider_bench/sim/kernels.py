@@ -127,14 +127,15 @@ def march_terrain(h, bmax, block, x0, y0, inv_res, ox, oy, oz, dirs, max_range, 
 
 
 @njit(cache=True, fastmath=True)
-def cast_obstacles(ox, oy, oz, dirs, max_range, order, near, cx, cy, cs, sn, hx, hy, z0, z1, is_box,
+def cast_obstacles(ox, oy, oz, dirs, bound, order, near, cx, cy, cs, sn, hx, hy, z0, z1, is_box,
                    out_t, out_which, out_axis):
-    """Nearest obstacle hit per ray. `order` lists candidate obstacles by increasing `near`
-    (distance from the origin to their bounding circle), so a ray stops looking once the
-    next candidate is farther than its best hit."""
+    """Nearest obstacle hit per ray, if nearer than the ray's `bound` (its range limit or its
+    ground hit: an obstacle behind the ground is hidden anyway). `order` lists candidate
+    obstacles by increasing `near` (distance from the origin to their bounding circle), so a
+    ray stops looking once the next candidate is farther than its best hit."""
     for i in range(dirs.shape[0]):
         dx, dy, dz = dirs[i, 0], dirs[i, 1], dirs[i, 2]
-        best = max_range
+        best = bound[i]
         which = -1
         axis = 0
         for jj in range(order.shape[0]):
@@ -148,8 +149,8 @@ def cast_obstacles(ox, oy, oz, dirs, max_range, order, near, cx, cy, cs, sn, hx,
             along = -(rx * dx + ry * dy)
             h2 = dx * dx + dy * dy
             perp2 = rx * rx + ry * ry - (along * along / h2 if h2 > 1e-12 else 0.0)
-            bound = hx[j] * hx[j] + hy[j] * hy[j] if is_box[j] else hx[j] * hx[j]
-            if perp2 > bound or (along < 0.0 and rx * rx + ry * ry > bound):
+            reach2 = hx[j] * hx[j] + hy[j] * hy[j] if is_box[j] else hx[j] * hx[j]
+            if perp2 > reach2 or (along < 0.0 and rx * rx + ry * ry > reach2):
                 continue
             lox = cs[j] * rx + sn[j] * ry
             loy = -sn[j] * rx + cs[j] * ry

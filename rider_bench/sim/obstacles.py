@@ -81,10 +81,13 @@ class ObstacleSet:
         cyl = np.stack([self.x[idx] + dx / r * self.hx[idx], self.y[idx] + dy / r * self.hx[idx]], axis=1)
         return np.where(self.is_box[idx, None], box, cyl)
 
-    def cast(self, origin: np.ndarray, dirs: np.ndarray, max_range: float, normals: bool = True) -> RayHits:
+    def cast(self, origin: np.ndarray, dirs: np.ndarray, max_range: float, normals: bool = True,
+             bound: np.ndarray | None = None) -> RayHits:
         """First obstacle hit along each unit ray from one origin, within max_range.
 
         normals=False skips the world normals (the compiled camera shader derives them from `axis`).
+        `bound` (per ray) lets the compiled path stop at a known nearer hit, such as the ground;
+        hits beyond it may then be missing.
         """
         n = dirs.shape[0]
         dist = np.full(n, np.inf, dtype=np.float64)
@@ -94,7 +97,8 @@ class ObstacleSet:
         if idx.size == 0 or n == 0:
             return RayHits(dist, which, normal, np.zeros(n, dtype=np.int64))
         if kernels.AVAILABLE and self.use_kernels:
-            return self._cast_compiled(origin, dirs, max_range, idx, normals)
+            limit = np.full(n, float(max_range)) if bound is None else np.minimum(bound, max_range)
+            return self._cast_compiled(origin, dirs, limit, idx, normals)
         # Cull ray/obstacle pairs with each obstacle's bounding sphere.
         zc = 0.5 * (self.z0[idx] + self.z1[idx])
         rad = np.hypot(self.radius[idx], 0.5 * (self.z1[idx] - self.z0[idx]))
@@ -135,7 +139,7 @@ class ObstacleSet:
         normal[ri] = self._normals(origin, dirs[ri], t, oi, ax)
         return RayHits(dist, which, normal)
 
-    def _cast_compiled(self, origin: np.ndarray, dirs: np.ndarray, max_range: float,
+    def _cast_compiled(self, origin: np.ndarray, dirs: np.ndarray, bound: np.ndarray,
                        idx: np.ndarray, normals: bool) -> RayHits:
         n = dirs.shape[0]
         ox, oy, oz = float(origin[0]), float(origin[1]), float(origin[2])
@@ -144,7 +148,7 @@ class ObstacleSet:
         dist = np.empty(n)
         which = np.empty(n, dtype=np.int64)
         axis = np.empty(n, dtype=np.int64)
-        kernels.cast_obstacles(ox, oy, oz, np.ascontiguousarray(dirs, dtype=np.float64), float(max_range),
+        kernels.cast_obstacles(ox, oy, oz, np.ascontiguousarray(dirs, dtype=np.float64), bound,
                                idx[order].astype(np.int64), near[order], self.x, self.y, self.cos, self.sin,
                                self.hx, self.hy, self.z0, self.z1, self.is_box, dist, which, axis)
         if not normals:

@@ -105,7 +105,8 @@ class RayCaster:
         dirs = self.dirs_robot @ rot.T
         n = dirs.shape[0]
         t_ground = self.terrain.raymarch(origin, dirs, self.max_range)
-        hits = self.obstacles.cast(origin, dirs, self.max_range, normals=not (shade and kernels.AVAILABLE))
+        hits = self.obstacles.cast(origin, dirs, self.max_range, normals=not (shade and kernels.AVAILABLE),
+                                   bound=t_ground)
         if shade and kernels.AVAILABLE:
             return self._cast_compiled_shading(origin, dirs, t_ground, hits)
         obstacle_first = hits.distance < t_ground

@@ -32,6 +32,7 @@ from rider_bench.methods.tral import (
 )
 
 from rider_bench.planner import Action, Observation, Task
+from rider_bench.trial import EpisodeConfig
 
 DEFAULT_CHECKPOINT = CHECKPOINT_DIR / "ecgm.npz"
 
@@ -49,10 +50,12 @@ class ECGMConfig:
     lam_row: float = 0.005
     max_offset_v: float = 1.5  # m/s; the offset never more than this (a bad fit cannot run away)
     max_offset_omega: float = 1.0  # rad/s
+    max_command_jump: tuple[float, float] = (0.25, 0.3)  # frame-to-frame change that makes a frame unusable
+    tail_seconds: float = 3.0  # dropped before a rollout's failure (pushing into an obstacle is not slip)
 
 
 # Rounds of rollout and refit, rollout episodes per round and their route stretch (m), per budget.
-ROUNDS: dict[str, tuple[int, int, float]] = {"quick": (1, 1, 10.0), "full": (3, 1, 120.0)}
+ROUNDS: dict[str, tuple[int, int, float]] = {"quick": (1, 1, 10.0), "full": (3, 2, 120.0)}
 
 
 def offset_features(x: np.ndarray, expected: np.ndarray) -> np.ndarray:
@@ -65,28 +68,41 @@ def offset_features(x: np.ndarray, expected: np.ndarray) -> np.ndarray:
 
 @dataclass
 class OffsetSamples:
-    """One rollout round: per frame the offset features, expected, commanded and executed (v, omega)."""
+    """Rollout frames: offset features, expected, commanded and executed (v, omega), and whether
+    the frame can teach the offset anything about slip (see :meth:`ECGMPlanner.act`)."""
 
     features: list[np.ndarray] = field(default_factory=list)
     expected: list[np.ndarray] = field(default_factory=list)
     command: list[np.ndarray] = field(default_factory=list)
     executed: list[np.ndarray] = field(default_factory=list)
+    usable: list[bool] = field(default_factory=list)
+    episode_starts: list[int] = field(default_factory=list)
 
     def __len__(self) -> int:
         return len(self.executed)
 
-    def arrays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        return (np.asarray(self.features), np.asarray(self.expected), np.asarray(self.command),
-                np.asarray(self.executed))
+    def n_usable(self) -> int:
+        return int(np.sum(self.usable))
+
+    def drop_episode_tail(self, episode: int, frames: int) -> None:
+        """Mark the last `frames` of an episode unusable (the run-up to a collision or getting stuck)."""
+        end = self.episode_starts[episode + 1] if episode + 1 < len(self.episode_starts) else len(self)
+        for i in range(max(self.episode_starts[episode], end - frames), end):
+            self.usable[i] = False
+
+    def arrays(self, usable_only: bool = True) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        keep = np.asarray(self.usable, dtype=bool) if usable_only else np.ones(len(self), dtype=bool)
+        return (np.asarray(self.features)[keep], np.asarray(self.expected)[keep],
+                np.asarray(self.command)[keep], np.asarray(self.executed)[keep])
 
     def tracking_error(self) -> np.ndarray:
-        """Mean |expected - executed| for v and omega: what the offset model is there to shrink."""
+        """Mean |expected - executed| for v and omega over usable frames: what the offset shrinks."""
         _, e, _, a = self.arrays()
         return np.mean(np.abs(e - a), axis=0)
 
 
 def fit_offset_model(samples: OffsetSamples, cfg: ECGMConfig = ECGMConfig()) -> LinearBehaviour:
-    """Refit the offset to command - executed (previous offset plus the remaining error)."""
+    """Refit the offset to command - executed (previous offset plus the remaining error), usable frames."""
     xo, _, c, a = samples.arrays()
     model, _ = LinearBehaviour.fit(xo, c - a, OFFSET_NAMES, OFFSET_GROUPS, OFFSET_MODALITIES,
                                    lam_group=cfg.lam_group, lam_row=cfg.lam_row)
@@ -114,7 +130,7 @@ class ECGMPlanner:
         self.offset = offset  # None: no compensation yet (the first rollout round)
         self.extractor = FeatureExtractor()
         self.recording: OffsetSamples | None = None  # set to collect self-supervised samples
-        self._pending: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
+        self._pending: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None = None
         self._task: Task | None = None
         self._last = Action(0.0, 0.0)
 
@@ -129,18 +145,26 @@ class ECGMPlanner:
         self.extractor.reset(task.obs_hz, task)
         self._last = Action(0.0, 0.0)
         self._pending = None
+        if self.recording is not None:
+            self.recording.episode_starts.append(len(self.recording))
 
     def act(self, obs: Observation | None) -> Action:
         if obs is None or self._task is None:
             return self._last
         if self.recording is not None and self._pending is not None:
-            # What the last command actually did, from wheel odometry / IMU.
+            # What the last command actually did, from wheel odometry / IMU. Not slip, so not used:
+            # a robot held by an obstacle (commanded forward, not moving) and a command that just
+            # jumped (the drive's lag would read as slip).
             executed = np.array([obs.state.linear_velocity[0], obs.state.angular_velocity[2]], dtype=float)
-            xo, e, c = self._pending
+            xo, e, c, c_before = self._pending
+            blocked = c[0] > 0.3 and abs(executed[0]) < 0.1
+            jump = abs(c[0] - c_before[0]) > self.cfg.max_command_jump[0] or \
+                abs(c[1] - c_before[1]) > self.cfg.max_command_jump[1]
             self.recording.features.append(xo)
             self.recording.expected.append(e)
             self.recording.command.append(c)
             self.recording.executed.append(executed)
+            self.recording.usable.append(not (blocked or jump))
         x = self.extractor.features(obs, self._last)
         e = self.expected.predict(expected_input(x)[None])[0]
         xo = offset_features(x, e)[0]
@@ -148,7 +172,7 @@ class ECGMPlanner:
         o = np.clip(o, [-self.cfg.max_offset_v, -self.cfg.max_offset_omega],
                     [self.cfg.max_offset_v, self.cfg.max_offset_omega])
         cmd = clip_command(e[0] + o[0], e[1] + o[1], self._task)
-        self._pending = (xo, e, np.array([cmd.v, cmd.omega]))
+        self._pending = (xo, e, np.array([cmd.v, cmd.omega]), np.array([self._last.v, self._last.omega]))
         self._last = cmd
         return cmd
 
@@ -178,18 +202,22 @@ def train(world: str = "urban", section: str = "train", budget: str = "full", ou
     for r in range(rounds):
         samples = OffsetSamples()
         planner.recording = samples
-        # Each round drives a different stretch of the train route (quick: the first metres).
-        worlds = episode_worlds(world, section, rollouts, stretch, offset=0.0 if budget == "quick"
-                                else (r + 0.5) / rounds)
-        logs = drive_episodes(worlds, planner, seed + 1000 * (r + 1), None, progress=progress,
+        # Every round drives the same stretches with the same seeds, so the rounds' tracking errors
+        # compare like with like.
+        worlds = episode_worlds(world, section, rollouts, stretch, offset=0.0)
+        logs = drive_episodes(worlds, planner, seed + 1000, None, progress=progress,
                               label=f"ECGM round {r + 1}")
         planner.recording = None
+        tail = int(cfg.tail_seconds * EpisodeConfig().obs_hz)
+        for i, log in enumerate(logs):
+            if not log.result.success:
+                samples.drop_episode_tail(i, tail)
         wins = sum(log.result.success for log in logs)
-        if len(samples) < 30:  # the rollout ended at once (e.g. a collision): nothing to refit on
+        if samples.n_usable() < 30:  # the rollouts ended at once (e.g. a collision): nothing to refit on
             history.append((r + 1, float("nan"), float("nan"), len(samples), wins))
             continue
         err = samples.tracking_error()
-        history.append((r + 1, float(err[0]), float(err[1]), len(samples), wins))
+        history.append((r + 1, float(err[0]), float(err[1]), samples.n_usable(), wins))
         planner.offset = fit_offset_model(samples, cfg)
 
     meta: dict[str, float | int | str] = {

@@ -101,7 +101,7 @@ class Episode:
                            self.scene.ground)
         for _ in range(int(SETTLE_S * cfg.physics_hz)):
             p.stepSimulation(physicsClientId=self.client)
-            self._physics_tick_failure()
+            self._apply_traction()  # no failure checks before t = 0
         self.sensors = SensorSuite(self.terrain, self.obstacles, sensor_rng, self.sensor_config)
         self.route = RouteTracker(self.world.route)
         self._task = Task(world=self.world.name, section=self.world.section,
@@ -203,6 +203,12 @@ class Episode:
         self.close()
 
     # ----------------------------------------------------------------- internals
+    def _apply_traction(self) -> None:
+        body, client = self.robot.body, self.client
+        pos, q = p.getBasePositionAndOrientation(body, physicsClientId=client)
+        lin, ang = p.getBaseVelocity(body, physicsClientId=client)
+        self.robot.apply_traction(p.getContactPoints(bodyA=body, physicsClientId=client), pos, q, lin, ang)
+
     def _physics_tick_failure(self) -> bool:
         """Collision, flip and water after one physics step; then the tyre forces for the next."""
         body, client = self.robot.body, self.client

@@ -20,6 +20,7 @@ from rider_bench.errors import UserError
 
 CHECKPOINT_FORMAT = 1
 CHECKPOINT_DIR = Path(__file__).resolve().parent / "checkpoints"
+Z_CLIP = 4.0  # standard deviations: the range of inputs a model trusts at run time
 
 
 @dataclass
@@ -47,7 +48,9 @@ class LinearBehaviour:
         return model, fit
 
     def predict(self, x: np.ndarray) -> np.ndarray:
-        return self.scaler.transform(x) @ self.weights + self.bias
+        # z-scores are clipped: a linear model must not extrapolate wildly from a feature far outside
+        # what the demonstrations showed (e.g. a LiDAR grid mostly hidden behind a wall).
+        return np.clip(self.scaler.transform(x), -Z_CLIP, Z_CLIP) @ self.weights + self.bias
 
     def to_arrays(self, prefix: str) -> dict[str, np.ndarray]:
         return {

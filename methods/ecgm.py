@@ -20,7 +20,13 @@ from pathlib import Path
 from typing import ClassVar
 
 import numpy as np
-from rider_bench.methods.lfd_model import CHECKPOINT_DIR, LinearBehaviour, load_checkpoint, save_checkpoint
+from rider_bench.methods.lfd_model import (
+    CHECKPOINT_DIR,
+    Z_CLIP,
+    LinearBehaviour,
+    load_checkpoint,
+    save_checkpoint,
+)
 from rider_bench.methods.terrain_features import FEATURE_MODALITY, FEATURE_NAMES, MODALITIES, FeatureExtractor
 from rider_bench.methods.tral import (
     EXPECTED_NAMES,
@@ -135,7 +141,7 @@ class ECGMPlanner:
         self._last = Action(0.0, 0.0)
 
     def config(self) -> dict:
-        return {"model": "ecgm-linear", **asdict(self.cfg)}
+        return {"model": "ecgm-linear", "z_clip": Z_CLIP, **asdict(self.cfg)}
 
     def checkpoint_path(self) -> Path | None:
         return self._checkpoint

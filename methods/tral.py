@@ -14,7 +14,13 @@ from pathlib import Path
 from typing import ClassVar
 
 import numpy as np
-from rider_bench.methods.lfd_model import CHECKPOINT_DIR, LinearBehaviour, load_checkpoint, save_checkpoint
+from rider_bench.methods.lfd_model import (
+    CHECKPOINT_DIR,
+    Z_CLIP,
+    LinearBehaviour,
+    load_checkpoint,
+    save_checkpoint,
+)
 from rider_bench.methods.terrain_features import FEATURE_MODALITY, FEATURE_NAMES, MODALITIES, FeatureExtractor
 
 from rider_bench.planner import Action, Observation, Task
@@ -90,7 +96,7 @@ class TRALPlanner:
         self._last = Action(0.0, 0.0)
 
     def config(self) -> dict:
-        return {"model": "tral-linear", **asdict(TRALFitConfig())}
+        return {"model": "tral-linear", "z_clip": Z_CLIP, **asdict(TRALFitConfig())}
 
     def checkpoint_path(self) -> Path | None:
         return self._checkpoint

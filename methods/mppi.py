@@ -35,6 +35,8 @@ class SamplerSettings:
     lambda_: float = 1.0  # temperature (cost-seconds): a sample 3 worse keeps e^-3 of the weight
     control_cost_fraction: float = 0.02  # gamma / lambda: a light zero-control prior (measured, docs/mppi.md)
     min_speed: float = -1.0  # m/s; a little reverse lets the robot back out of a dead end
+    sample_null_action: bool = True  # one sample is "stop": samples spread around a full-speed plan
+    # almost never brake hard, so without it a wall that appears close gives only colliding samples
     warmup_iterations: int = 10  # updates in reset(), before any frame: the plan starts from a standstill
     bound_margin: float = 0.5  # samples may go this far past the limits (the model clamps them), so
     # clipping at a limit does not drag the weighted mean of samples at full speed below it
@@ -114,6 +116,7 @@ class MPPIPlanner:
             terminal_state_cost=self.cost,
             generator=generator,
             control_cost_fraction=s.control_cost_fraction,
+            sample_null_action=s.sample_null_action,
         )
         pose = np.asarray(task.start_pose, dtype=float)
         # Until the first frame: a local frame at the start pose, no map, aim at the first waypoint.

@@ -170,11 +170,15 @@ def build_cost_map(elevation: np.ndarray, known: np.ndarray, weights: CostWeight
     h = np.asarray(elevation, dtype=np.float64)
     known = np.asarray(known, dtype=bool)
     lethal = lethal_cells(h, known)
-    lethal_fine = _upsample(lethal)
-    if lethal_fine.any():
-        # Distance from each fine cell centre to the nearest lethal fine cell (the obstacle's edge
-        # to within half a fine cell).
-        clearance = ndimage.distance_transform_edt(~lethal_fine, sampling=FINE_RESOLUTION)
+    if lethal.any():
+        # Distance from each cell centre to the nearest lethal cell's edge, computed on a grid of
+        # half cells (0.25 m: the EDT on the full fine grid cost 4x more) and repeated onto the
+        # fine grid; off by at most 0.09 m (fine centre to half-cell centre). The EDT measures
+        # centre to centre, so half a half cell comes off to reach the edge.
+        half = np.repeat(np.repeat(lethal, 2, axis=0), 2, axis=1)
+        clearance = ndimage.distance_transform_edt(~half, sampling=ELEVATION_RESOLUTION / 2)
+        clearance = np.maximum(clearance - ELEVATION_RESOLUTION / 4, 0.0)
+        clearance = np.repeat(np.repeat(clearance, FINE_FACTOR // 2, axis=0), FINE_FACTOR // 2, axis=1)
     else:
         clearance = np.full(FINE_SHAPE, NO_OBSTACLE_DISTANCE_M)
 

@@ -183,18 +183,24 @@ def test_act_none_propagates_the_model_in_the_frame_of_the_last_observation():
     assert planner._state[0].item() < 0.3
 
 
-def test_wall_ahead_makes_both_variants_turn_and_mppi_s_slower():
-    elevation, known = wall_grid(x=3.0, half_width=2.0)
+def test_wall_ahead_neither_plan_runs_into_it_and_mppi_s_plans_slower():
+    elevation, known = wall_grid(x=3.0, half_width=2.0)  # wall face 3.0 m ahead, 4 m wide
     frame = observation(elevation, known, v=1.0)
+    planned_speed = {}
     for cls in (MPPIS, MPPIG):
         planner = cls()
         planner.reset(straight_task(), 0)
         for _ in range(8):
             action = planner.act(frame)
-        x, y, yaw, _, _ = planner.model.integrate_pose(torch.zeros(3), planner._mppi.get_rollouts(
-            torch.tensor([1.0, 0.0]))[..., :2])
-        assert float(abs(y[0, -1])) > 1.0, cls.name  # the nominal plan leaves the straight line
         assert action.is_finite()
+        velocities = planner._mppi.get_rollouts(torch.tensor([1.0, 0.0]))
+        x, y, yaw, _, _ = planner.model.integrate_pose(torch.zeros(3), velocities)
+        # Every planned pose either stays short of the face (body half-length 0.75 m) or is beside the wall.
+        beside = y.abs() > 2.0 + 0.69
+        short = x < 3.0 - 0.75
+        assert bool((beside | short).all()), cls.name
+        planned_speed[cls.name] = float(velocities[..., 0].mean())
+    assert planned_speed["mppi-s"] < planned_speed["mppi-g"]
 
 
 # ---- behaviour in small simulated worlds -------------------------------------------------------

@@ -151,7 +151,7 @@ class ToyUnicycle:
 
     def displacement(self, z, action):
         vw = scale_action(action, self.cfg.max_speed, self.cfg.max_omega, self.cfg.reverse_fraction)
-        dt = 1.0 / self.cfg.control_hz
+        dt = 1.0 / self.cfg.model_hz
         return torch.stack([vw[..., 0] * dt, torch.zeros_like(vw[..., 0]), vw[..., 1] * dt], dim=-1)
 
     def state_heads(self, z):

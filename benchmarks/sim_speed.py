@@ -24,10 +24,9 @@ from rich.table import Table
 from rider_bench.worlds.world import World
 
 from rider_bench.planner import Action
+from rider_bench.sim import kernels
 from rider_bench.sim.episode import Episode
-from rider_bench.sim.obstacles import ObstacleSet
 from rider_bench.sim.sensors import TrueState
-from rider_bench.sim.terrain import TerrainGrid
 from rider_bench.trial import EpisodeConfig
 
 
@@ -105,8 +104,7 @@ def main() -> None:
     ap.add_argument("--json", action="store_true", help="print JSON instead of a table")
     args = ap.parse_args()
     if args.numpy:
-        TerrainGrid.use_kernels = False
-        ObstacleSet.use_kernels = False
+        kernels.AVAILABLE = False  # every compiled path falls back to numpy / plain Python
     world = load(args.world)
     cfg = EpisodeConfig(obs_hz=args.obs_hz, control_hz=args.control_hz)
     # Warm-up: numba compiles (or loads its cache) and the OS pages everything in.

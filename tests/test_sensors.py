@@ -131,3 +131,23 @@ def test_chase_view_renders_the_robot_for_videos():
         img = chase_image(ep, width=64, height=48)
     assert img.shape == (48, 64, 3) and img.dtype == np.uint8
     assert img.std() > 10  # the robot and the ground, not a blank frame
+
+
+def test_numpy_fallback_runs_the_same_episode(monkeypatch):
+    """Without numba every sensor and the tyre model fall back to numpy / plain Python."""
+    world = flat_world(10.0, obstacles=(box_ahead(4.0),))
+    with Episode(world, CFG, seed=0) as ep:
+        _, compiled = ep.reset()
+        for _ in range(5):
+            ep.step(Action(1.0, 0.0))
+        compiled_x = ep.privileged().pose[0]
+    monkeypatch.setattr(kernels, "AVAILABLE", False)
+    with Episode(world, CFG, seed=0) as ep:
+        _, fallback = ep.reset()
+        for _ in range(5):
+            ep.step(Action(1.0, 0.0))
+        fallback_x = ep.privileged().pose[0]
+    assert fallback.rgb.shape == compiled.rgb.shape
+    assert np.median(np.abs(fallback.depth - compiled.depth)) < 0.1
+    np.testing.assert_allclose(fallback.lidar, compiled.lidar, atol=0.3)
+    assert fallback_x == pytest.approx(compiled_x, abs=0.02)

@@ -7,6 +7,7 @@ without gradient, and only the actor's log-probabilities and the critic carry gr
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Protocol
 
@@ -51,7 +52,10 @@ def step_reward(waypoint: torch.Tensor, next_waypoint: torch.Tensor, next_heads:
     theta = torch.atan2(next_waypoint[..., 1], next_waypoint[..., 0]).abs()
     r_align = torch.clamp(-theta, min=-1.0)
     r_obs = next_heads.obstacle
-    cont = torch.sigmoid(next_heads.continuation_logit)
+    # The head is fitted with failures up-weighted by pos_weight w, which multiplies its failure
+    # odds by w; undo that here so the failure penalty uses calibrated probabilities (measured:
+    # without this the actor learned to stand still, every move looking ~20x too risky).
+    cont = torch.sigmoid(next_heads.continuation_logit + math.log(cfg.continuation_pos_weight))
     reward = weights[0] * r_goal + weights[1] * r_align + weights[2] * r_obs - cfg.fail_penalty * (1.0 - cont)
     return reward, {"r_goal": r_goal, "r_align": r_align, "r_obs": r_obs, "continuation": cont}
 

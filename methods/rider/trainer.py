@@ -25,7 +25,7 @@ from rider_bench.planner import Action, Observation, Task
 from rider_bench.rewards import FINAL_WEIGHTS, curriculum_weights
 
 from .behavior import scale_action
-from .checkpoint import RiderNetworks, save_checkpoint
+from .checkpoint import RiderNetworks, load_checkpoint, save_checkpoint
 from .config import Budget, RiderConfig, get_budget
 from .data import Collector, NoisyExpertPolicy, NoisyWaypointPolicy, ReplayBuffer
 from .features import encoder_inputs, frame_arrays, goal_features
@@ -157,15 +157,21 @@ def _mean(rows: list[dict[str, float]], key: str) -> float:
 
 
 def train(world: str | World = "urban", section: str = "train", budget: str = "full", out: Path | None = None,
-          seed: int = 0, progress: bool = True) -> Path:
-    """Train RIDER; returns the checkpoint path. `budget`: "quick" (tests) or "full" (shipped)."""
+          seed: int = 0, progress: bool = True, resume: Path | None = None) -> Path:
+    """Train RIDER; returns the checkpoint path. `budget`: "quick" (tests) or "full" (shipped).
+
+    `resume`: continue from a checkpoint of an interrupted run (networks, minutes and episodes
+    already spent, log appended; the replay buffer starts empty)."""
     torch.set_num_threads(1)
     plan = get_budget(budget)
     out, log_path = _default_paths(plan, out)
     cfg = RiderConfig()
-    rng = np.random.default_rng(seed)
-    gen = torch.Generator().manual_seed(seed)
-    nets = RiderNetworks.create(cfg, seed)
+    rng = np.random.default_rng(seed + (1 if resume else 0))
+    gen = torch.Generator().manual_seed(seed + (1 if resume else 0))
+    nets = load_checkpoint(resume) if resume else RiderNetworks.create(cfg, seed)
+    cfg = nets.cfg
+    done_before = dict(nets.meta) if resume else {}
+    prior_minutes = float(done_before.get("wall_minutes", 0.0))
     learner = Learner(nets, gen)
     buffer = ReplayBuffer(plan.replay_steps)
     start = time.perf_counter()
@@ -176,16 +182,20 @@ def train(world: str | World = "urban", section: str = "train", budget: str = "f
     actor_policy = ActorPolicy(nets, gen)
     max_frames = int(plan.episode_seconds * cfg.model_hz)
     log_path.parent.mkdir(parents=True, exist_ok=True)
-    episodes = 0
-    frames_seen = 0
+    episodes = int(done_before.get("episodes", 0))
+    frames_seen = int(done_before.get("frames", 0))
+    first_round = int(done_before.get("rounds", 0))
+    learner.model_updates = int(done_before.get("model_updates", 0))
     bar = Progress(TextColumn("[bold]rider[/] {task.description}"), BarColumn(), TimeElapsedColumn(),
                    disable=not progress)
-    with open(log_path, "w", newline="") as log_file, bar:
+    append = resume is not None and log_path.is_file()
+    with open(log_path, "a" if append else "w", newline="") as log_file, bar:
         writer = csv.DictWriter(log_file, fieldnames=LOG_COLUMNS)
-        writer.writeheader()
+        if not append:
+            writer.writeheader()
         task_id = bar.add_task("collecting", total=plan.max_minutes * 60.0)
-        for round_index in range(plan.rounds):
-            elapsed = time.perf_counter() - start
+        for round_index in range(first_round, plan.rounds):
+            elapsed = prior_minutes * 60.0 + time.perf_counter() - start
             train_progress = max(round_index / plan.rounds, elapsed / (plan.max_minutes * 60.0))
             weights = curriculum_weights(train_progress)
             # (0) collection: seed controllers first (noisy expert and noisy waypoint steering,
@@ -204,7 +214,7 @@ def train(world: str | World = "urban", section: str = "train", budget: str = "f
             usable = any(e.length >= cfg.window for e in buffer.episodes)
             wm_rows = learner.fit_world_model(buffer, plan, rng) if usable else []
             ac_rows = learner.fit_behavior(buffer, plan, weights, rng) if usable else []
-            minutes = (time.perf_counter() - start) / 60.0
+            minutes = prior_minutes + (time.perf_counter() - start) / 60.0
             for rec in records:
                 row = _log_row(episodes, rec, round_index, weights, wm_rows, ac_rows, buffer, minutes)
                 writer.writerow(row)
@@ -248,10 +258,11 @@ def _log_row(episode: int, rec, round_index: int, weights, wm_rows, ac_rows, buf
     }
 
 
-def main() -> None:  # python -m rider_bench.methods.rider.trainer [budget]
+def main() -> None:  # python -m rider_bench.methods.rider.trainer [budget [resume-checkpoint]]
     import sys
 
-    train(budget=sys.argv[1] if len(sys.argv) > 1 else "full")
+    budget = sys.argv[1] if len(sys.argv) > 1 else "full"
+    train(budget=budget, resume=Path(sys.argv[2]) if len(sys.argv) > 2 else None)
 
 
 if __name__ == "__main__":

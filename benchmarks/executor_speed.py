@@ -60,13 +60,17 @@ def main() -> None:
                 "speedup": round(baseline[1] / wall, 2), "agrees_with_first": got == baseline[0],
                 "reasons": sorted(r.reason for _, r in summary.results),
                 "sum_trial_wall_s": round(sum(r.wall_time for _, r in summary.results), 2),
+                "per_trial": [[k.planner, k.trial_index, k.checkpoint_sha, r.reason, r.distance, r.time]
+                              for k, r in sorted(summary.results, key=lambda kr: (kr[0].planner,
+                                                                                   kr[0].trial_index))],
             })
     title = f"{args.world} eval, first {args.route_length:g} m, {', '.join(planners)} x {args.trials}"
     table = Table(title=title)
-    for column in rows[0]:
+    shown = [c for c in rows[0] if c not in ("reasons", "per_trial")]
+    for column in shown:
         table.add_column(column)
     for row in rows:
-        table.add_row(*[str(v) for v in row.values()])
+        table.add_row(*[str(row[c]) for c in shown])
     Console().print(table)
     if args.json is not None:
         args.json.parent.mkdir(parents=True, exist_ok=True)

@@ -56,16 +56,6 @@ class SensorConfig:
     elevation_memory_s: float = 2.0  # how long a fused LiDAR return stays in the elevation grid
 
 
-def _march_samples(start: float, stop: float, step: float, growth: float) -> np.ndarray:
-    """Sample distances: `step` apart near the sensor, growing by `growth` per metre of range."""
-    t, out = start, []
-    while t < stop:
-        out.append(t)
-        t += max(step, growth * t)
-    out.append(stop)
-    return np.array(out, dtype=np.float64)
-
-
 def rotation_matrix(roll: float, pitch: float, yaw: float) -> np.ndarray:
     cr, sr = np.cos(roll), np.sin(roll)
     cp, sp = np.cos(pitch), np.sin(pitch)
@@ -92,13 +82,12 @@ class RayCaster:
     """Casts a fixed robot-frame ray bundle against the terrain grid and the obstacles."""
 
     def __init__(self, terrain: TerrainGrid, obstacles: ObstacleSet, dirs_robot: np.ndarray,
-                 offset: tuple[float, float, float], max_range: float, samples: np.ndarray) -> None:
+                 offset: tuple[float, float, float], max_range: float) -> None:
         self.terrain = terrain
         self.obstacles = obstacles
         self.dirs_robot = dirs_robot
         self.offset = np.array(offset, dtype=np.float64)
         self.max_range = max_range
-        self.samples = samples
 
     def cast(self, position: np.ndarray, rot: np.ndarray, shade: bool) -> Scan:
         origin = position + rot @ self.offset
@@ -289,7 +278,7 @@ class NoiseBank:
 
 
 class SensorSuite:
-    """All sensors of the robot, one `frame()` per observation."""
+    """All sensors of the robot; the episode calls each once per observation frame."""
 
     def __init__(self, terrain: TerrainGrid, obstacles: ObstacleSet, rng: np.random.Generator,
                  cfg: SensorConfig = SensorConfig()) -> None:
@@ -297,10 +286,8 @@ class SensorSuite:
         self.rng = rng
         self.noise = NoiseBank(rng)
         cam_dirs, self.cam_cos = camera_rays(cfg)
-        self.camera = RayCaster(terrain, obstacles, cam_dirs, cfg.camera_offset, cfg.camera_range,
-                                _march_samples(0.2, cfg.camera_range, 0.2, 0.04))
-        self.lidar = RayCaster(terrain, obstacles, lidar_rays(cfg), cfg.lidar_offset, cfg.lidar_range,
-                               _march_samples(0.3, cfg.lidar_range, 0.25, 0.05))
+        self.camera = RayCaster(terrain, obstacles, cam_dirs, cfg.camera_offset, cfg.camera_range)
+        self.lidar = RayCaster(terrain, obstacles, lidar_rays(cfg), cfg.lidar_offset, cfg.lidar_range)
         self.mapper = ElevationMapper(cfg.elevation_memory_s)
 
     def rgbd(self, s: TrueState) -> tuple[np.ndarray, np.ndarray]:

@@ -25,7 +25,7 @@ from rider_bench.worlds.world import World
 
 from rider_bench.planner import Action
 from rider_bench.sim import kernels
-from rider_bench.sim.episode import Episode
+from rider_bench.sim.episode import Episode, Privileged
 from rider_bench.sim.sensors import TrueState
 from rider_bench.trial import EpisodeConfig
 
@@ -40,9 +40,8 @@ def load(name: str) -> World:
     return load_world(name, "eval")
 
 
-def follow(ep: Episode) -> Action:
+def follow(priv: Privileged) -> Action:
     """Pure pursuit on ground truth: keeps the robot moving along the route."""
-    priv = ep.privileged()
     omega = float(np.clip(1.5 * priv.heading_error, -1.5, 1.5))
     return Action(2.0 if abs(priv.heading_error) < 0.8 else 0.5, omega)
 
@@ -57,9 +56,11 @@ def drive(world: World, seconds: float, render: bool, cfg: EpisodeConfig) -> dic
     while sim < seconds:
         ep.reset(seed=trials)
         trials += 1
+        priv = ep.privileged()
         c0, w0 = time.process_time(), time.perf_counter()
         while not ep.done and ep.time < seconds - sim:
-            out = ep.step(follow(ep))
+            out = ep.step(follow(priv))
+            priv = out.privileged
             frames += out.obs is not None
             if render and out.obs is not None and len(states) < 60 and frames % 3 == 0:
                 states.append(ep._true_state())

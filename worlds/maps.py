@@ -17,7 +17,7 @@ from matplotlib.patches import Circle, Patch, Polygon  # noqa: E402
 from .routing import step_heights  # noqa: E402
 from .world import Obstacle, World  # noqa: E402
 
-CLIFF_SLOPE = 0.7  # rise over run between neighbouring cells drawn as a cliff (the route spec's default)
+CLIFF_SLOPE = 0.4  # rise over run between neighbouring cells drawn as a cliff (the route spec default)
 
 
 def hillshade(

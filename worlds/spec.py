@@ -46,7 +46,7 @@ class RouteSpec:
     coarse_margin_m: float = 3.0  # A* keeps at least this far from houses and water
     edge_margin_m: float = 12.0  # the route keeps this far from the map border
     robot_radius_m: float = 0.8  # free space on the fine grid is this far from anything blocked
-    max_slope: float = 0.7  # fine cells steeper than this (rise over run) are not drivable
+    max_slope: float = 0.4  # rise over run between cells above which it is not drivable (0.2 m per 0.5 m)
     detour_window_m: float = 20.0  # each leg must be drivable within its box grown by this much
     goal_clearance_m: float = 3.0  # no obstacle within this of the start or the goal
     waypoint_clearance_m: float = 1.6  # no obstacle within this of any waypoint

@@ -100,8 +100,11 @@ def _speed_after(terrain: str, seconds: float = 3.0) -> float:
 
 def test_mud_is_slower_than_concrete_at_equal_command():
     concrete, mud = _speed_after("concrete"), _speed_after("mud")
-    assert concrete > 2.7  # the 3 m/s command is nearly met on concrete
+    assert concrete > 2.85  # the 3 m/s command is nearly met on concrete
     assert mud < 0.9 * concrete
+    # Mud drags but does not bog the robot down on flat ground (a spurious contact drag from
+    # the heightfield's triangle edges once cut this to ~0.7 m/s).
+    assert mud > 1.8
 
 
 def test_turn_command_turns_the_robot():

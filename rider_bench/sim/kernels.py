@@ -297,16 +297,19 @@ def fuse_returns(ox, oy, oz, dirs, ranges, max_range, corner_x, corner_y, res, h
 
 
 @njit(cache=True, fastmath=True)
-def tyre_forces(sums, state, surface_speed, flat_terrain, x0, y0, inv_res, rows, cols,
-                friction, rolling, params, out_force, out_point, out_class):
+def tyre_forces(sums, state, surface_speed, flat_terrain, grid, coeffs, params, out):
     """Traction force of each wheel (see tyres.py for the model; this is the same maths, compiled).
 
     sums[k] = (load, load-weighted contact x, y, z, load-weighted normal x, y, z) of wheel k;
-    state = base position (3), quaternion x, y, z, w (4), linear (3) and angular (3) velocity.
+    state = base position (3), quaternion x, y, z, w (4), linear (3) and angular (3) velocity;
+    grid = (x0, y0, 1 / resolution, rows, cols) of the terrain grid; coeffs[0] / coeffs[1] =
+    friction / rolling resistance per terrain class; out[k] = world force (3), world point (3).
+    (Few arguments on purpose: numba's dispatch costs ~0.3 us an argument, on every tick.)
     params = (stall_force, free_speed, slip_scale, slip_angle_scale, low_speed, rolling_smoothing).
     Returns the number of wheels in contact; wheels without contact get zero force.
     """
     stall, free, slip_scale, a0, v0, smooth = params[0], params[1], params[2], params[3], params[4], params[5]
+    x0, y0, inv_res, rows, cols = grid[0], grid[1], grid[2], int(grid[3]), int(grid[4])
     pos, lin, ang = state[0:3], state[7:10], state[10:13]
     qx, qy, qz, qw = state[3], state[4], state[5], state[6]
     fwx = 1.0 - 2.0 * (qy * qy + qz * qz)
@@ -315,12 +318,12 @@ def tyre_forces(sums, state, surface_speed, flat_terrain, x0, y0, inv_res, rows,
     touching = 0
     for k in range(4):
         load = sums[k, 0]
-        out_force[k, 0] = out_force[k, 1] = out_force[k, 2] = 0.0
+        out[k, 0] = out[k, 1] = out[k, 2] = 0.0
         if load <= 0.0:
             continue
         touching += 1
         cx, cy, cz = sums[k, 1] / load, sums[k, 2] / load, sums[k, 3] / load
-        out_point[k, 0], out_point[k, 1], out_point[k, 2] = cx, cy, cz
+        out[k, 3], out[k, 4], out[k, 5] = cx, cy, cz
         inv = 1.0 / math.sqrt(sums[k, 4] ** 2 + sums[k, 5] ** 2 + sums[k, 6] ** 2)
         ux, uy, uz = sums[k, 4] * inv, sums[k, 5] * inv, sums[k, 6] * inv
         d = fwx * ux + fwy * uy + fwz * uz
@@ -337,8 +340,7 @@ def tyre_forces(sums, state, surface_speed, flat_terrain, x0, y0, inv_res, rows,
         ix = min(max(int((cx - x0) * inv_res), 0), cols - 1)
         iy = min(max(int((cy - y0) * inv_res), 0), rows - 1)
         cls = flat_terrain[iy * cols + ix]
-        out_class[k] = cls
-        mu, crr, u = friction[cls], rolling[cls], surface_speed[k]
+        mu, crr, u = coeffs[0, cls], coeffs[1, cls], surface_speed[k]
         grip = mu * load
         s = (u - v_long) / max(abs(u), abs(v_long), v0)
         s0 = slip_scale / max(mu, 0.05)
@@ -357,7 +359,7 @@ def tyre_forces(sums, state, surface_speed, flat_terrain, x0, y0, inv_res, rows,
             fx *= grip / total
             fy *= grip / total
         fx -= crr * load * math.tanh(v_long / smooth)
-        out_force[k, 0] = fx * ex + fy * tx
-        out_force[k, 1] = fx * ey + fy * ty
-        out_force[k, 2] = fx * ez + fy * tz
+        out[k, 0] = fx * ex + fy * tx
+        out[k, 1] = fx * ey + fy * ty
+        out[k, 2] = fx * ez + fy * tz
     return touching

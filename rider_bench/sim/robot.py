@@ -65,11 +65,10 @@ class Robot:
         self.wheel_classes = [0, 0, 0, 0]
         self.wheel_loads = [0.0, 0.0, 0.0, 0.0]
         self._sums = np.zeros((4, 7))
-        self._force = np.zeros((4, 3))
-        self._point = np.zeros((4, 3))
-        self._classes = np.zeros(4, dtype=np.int64)
-        self._friction = np.array(friction, dtype=np.float64)
-        self._rolling = np.array(rolling, dtype=np.float64)
+        self._out = np.zeros((4, 6))
+        self._grid = np.array([terrain.origin_x, terrain.origin_y, terrain.inv_resolution, terrain.rows,
+                               terrain.cols], dtype=np.float64)
+        self._coeffs = np.array([friction, rolling], dtype=np.float64)
         self._params = np.array([tyres.stall_force, tyres.free_speed, tyres.slip_scale,
                                  tyres.slip_angle_scale, tyres.low_speed, tyres.rolling_smoothing])
         self.command(0.0, 0.0)
@@ -96,15 +95,12 @@ class Robot:
         self.wheel_loads = loads
         if max(loads) <= 0.0:
             return
-        t = self.terrain
-        kernels.tyre_forces(np.array(acc).reshape(4, 7), np.array(pos + quat + lin + ang),
-                            self._speed_array, t.flat_terrain, t.origin_x, t.origin_y, t.inv_resolution,
-                            t.rows, t.cols, self._friction, self._rolling, self._params, self._force,
-                            self._point, self._classes)
-        for k in range(4):
+        kernels.tyre_forces(np.array(acc).reshape(4, 7), np.array(pos + quat + lin + ang), self._speed_array,
+                            self.terrain.flat_terrain, self._grid, self._coeffs, self._params, self._out)
+        for k, row in enumerate(self._out.tolist()):
             if loads[k] > 0.0:
-                p.applyExternalForce(self.body, -1, self._force[k].tolist(), self._point[k].tolist(),
-                                     p.WORLD_FRAME, physicsClientId=self.client)
+                p.applyExternalForce(self.body, -1, row[:3], row[3:], p.WORLD_FRAME,
+                                     physicsClientId=self.client)
 
     def command(self, v: float, omega: float) -> None:
         """Wheel surface speeds from (v, omega): v_left = v - omega * B / 2, v_right = v + omega * B / 2."""

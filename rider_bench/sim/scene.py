@@ -23,7 +23,7 @@ GROUP_OBSTACLE = 2
 GROUP_BODY = 4
 GROUP_WHEEL = 8
 TILE_SIZE = 1000.0  # metres per obstacle compound body
-MAXIMAL = True  # static bodies as rigid bodies (faster broadphase than fixed-base multibodies)
+MAXIMAL = True  # obstacle bodies as rigid bodies (faster broadphase than fixed-base multibodies)
 
 
 @dataclass
@@ -66,8 +66,9 @@ def _add_heightfield(client: int, world: World) -> int:
         flags=p.GEOM_CONCAVE_INTERNAL_EDGE, physicsClientId=client)
     x0, y0 = world.origin
     centre = [x0 + 0.5 * cols * world.resolution, y0 + 0.5 * rows * world.resolution, 0.5 * (lo + hi)]
-    body = p.createMultiBody(0, shape, basePosition=centre, useMaximalCoordinates=MAXIMAL,
-                             physicsClientId=client)
+    # A multibody, not maximal coordinates: as a plain rigid body the internal-edge correction
+    # stops working (a frictionless push then loses ~40% again, measured).
+    body = p.createMultiBody(0, shape, basePosition=centre, physicsClientId=client)
     p.changeDynamics(body, -1, lateralFriction=1.0, rollingFriction=0.0, spinningFriction=0.0,
                      restitution=0.0, physicsClientId=client)
     p.setCollisionFilterGroupMask(body, -1, GROUP_GROUND, GROUP_BODY | GROUP_WHEEL, physicsClientId=client)

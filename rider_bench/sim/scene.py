@@ -1,10 +1,11 @@
 """A World turned into PyBullet bodies: one heightfield and compound obstacle bodies.
 
 Why compounds: hundreds of separate static bodies cost ~0.6 us each per physics step in
-the broadphase (measured: 300 bodies add ~190 us to a 160 us step). Static bodies are made
-in maximal coordinates (plain rigid bodies, not multibodies) and all obstacles of a 1 km
-tile share one compound: on marsh eval this measured 75 us a physics step against 142 us
-for multibody compounds in 25 m tiles and 98 us with no obstacles at all.
+the broadphase (measured: 300 bodies add ~190 us to a 160 us step). Obstacle bodies are
+made in maximal coordinates (plain rigid bodies, not multibodies) and all obstacles of a
+1 km tile share one compound: on marsh eval this cut the physics step from 142 us (multibody
+compounds in 25 m tiles) to 75-100 us (98 us with no obstacles at all). The heightfield
+stays a multibody: in maximal coordinates its internal-edge correction stops working.
 """
 
 from __future__ import annotations

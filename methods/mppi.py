@@ -150,7 +150,8 @@ class MPPIPlanner:
         # The goal replaces the waypoint once it is the nearer one (last leg, or a shortcut at the end).
         target = goal if np.linalg.norm(goal) <= np.linalg.norm(waypoint) else waypoint
         self.cost.target = _as_tensor(target)
-        self.cost.cost_map = build_cost_map(obs.elevation, obs.elevation_known, self.weights, target)
+        self.cost.cost_map = build_cost_map(obs.elevation, obs.elevation_known, self.weights, target,
+                                            self._task.goal_tolerance)
         v = float(obs.state.linear_velocity[0])
         omega = float(obs.state.angular_velocity[2])
         self._state = torch.tensor([0.0, 0.0, 0.0, v, omega])

@@ -159,7 +159,7 @@ def roughness_of(h: np.ndarray, known: np.ndarray) -> np.ndarray:
 
 
 def build_cost_map(elevation: np.ndarray, known: np.ndarray, weights: CostWeights,
-                   target: np.ndarray) -> CostMap:
+                   target: np.ndarray, arrival_radius: float = 2.0) -> CostMap:
     """Everything in the cost that depends on the frame's map, as one footprint-aware lookup table.
 
     First a point cost on the fine grid (lethal within the inflated footprint radius of a
@@ -205,7 +205,8 @@ def build_cost_map(elevation: np.ndarray, known: np.ndarray, weights: CostWeight
     centre_clearance = clearance.reshape(ELEVATION_SHAPE[0], FINE_FACTOR, ELEVATION_SHAPE[1], FINE_FACTOR)
     mid = slice(FINE_FACTOR // 2 - 1, FINE_FACTOR // 2 + 1)
     blocked = centre_clearance[:, mid, :, mid].min(axis=(1, 3)) < 0.5 * BODY_WIDTH_M + weights.inflation_m
-    to_go = np.pad(_interpolate_fine(cost_to_go(blocked, np.asarray(target, dtype=float))), 1, mode="edge")
+    coarse_to_go = cost_to_go(blocked, np.asarray(target, dtype=float), arrival_radius)
+    to_go = np.pad(_interpolate_fine(coarse_to_go), 1, mode="edge")
     return CostMap(values=torch.from_numpy(body.reshape(-1)),
                    to_go=torch.from_numpy(to_go.astype(np.float32).reshape(-1)), lethal=lethal,
                    clearance=clearance)

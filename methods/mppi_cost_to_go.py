@@ -57,9 +57,12 @@ def _cell_centres() -> tuple[np.ndarray, np.ndarray]:
     return (i - (rows - 1) / 2) * ELEVATION_RESOLUTION, (j - (cols - 1) / 2) * ELEVATION_RESOLUTION
 
 
-def cost_to_go(blocked: np.ndarray, target: np.ndarray) -> np.ndarray:
+def cost_to_go(blocked: np.ndarray, target: np.ndarray, arrival_radius: float = 2.0) -> np.ndarray:
     """ELEVATION_SHAPE metres from each cell to `target` (robot frame) through unblocked cells.
 
+    Free cells within `arrival_radius` of the target (the task's goal tolerance) count as
+    arrived, at their straight-line distance: a target that lies inside or beside an obstacle
+    (a route cut short inside a car) is then approached from its free side instead of circled.
     Blocked and unreachable cells get the largest reachable value; if nothing is reachable the
     straight-line distance is used.
     """
@@ -79,6 +82,7 @@ def cost_to_go(blocked: np.ndarray, target: np.ndarray) -> np.ndarray:
     tj = int(np.floor(target[1] / ELEVATION_RESOLUTION + cols / 2))
     if 0 <= ti < rows and 0 <= tj < cols and free[ti, tj]:
         exit_cells[ti, tj] = True
+    exit_cells |= free & (straight <= arrival_radius)
     flat_free = free.ravel()
     grid_edge = from_cell >= 0
     # Grid edges between free cells keep their length; the source reaches the exits at their

@@ -148,10 +148,13 @@ class MPPIPlanner:
         waypoint = np.asarray(obs.waypoint, dtype=float)
         goal = np.asarray(obs.goal, dtype=float)
         # The goal replaces the waypoint once it is the nearer one (last leg, or a shortcut at the end).
-        target = goal if np.linalg.norm(goal) <= np.linalg.norm(waypoint) else waypoint
+        at_goal = np.linalg.norm(goal) <= np.linalg.norm(waypoint)
+        target = goal if at_goal else waypoint
         self.cost.target = _as_tensor(target)
-        self.cost.cost_map = build_cost_map(obs.elevation, obs.elevation_known, self.weights, target,
-                                            self._task.goal_tolerance)
+        # Only the goal ends the trial within its tolerance; a waypoint counts as passed only once
+        # the robot's projection on the route passes it, so arriving beside one is no arrival.
+        arrival = self._task.goal_tolerance if at_goal else 0.0
+        self.cost.cost_map = build_cost_map(obs.elevation, obs.elevation_known, self.weights, target, arrival)
         v = float(obs.state.linear_velocity[0])
         omega = float(obs.state.angular_velocity[2])
         self._state = torch.tensor([0.0, 0.0, 0.0, v, omega])

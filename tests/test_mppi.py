@@ -236,7 +236,7 @@ def wall_drives() -> dict[str, Drive]:
 
 @pytest.fixture(scope="module")
 def open_drives() -> dict[str, Drive]:
-    world = flat_world(route_length=10.0)
+    world = flat_world(route_length=15.0)
     return {cls.name: drive(cls, world) for cls in (MPPIS, MPPIG)}
 
 

@@ -119,9 +119,14 @@ def latency_table(results: list[LatencyResult]):
     table = Table(title="act() latency, one thread: ms per call (wall p50 / p95, CPU p50); Hz from mean CPU")
     for column in ("planner", "n", "obs wall", "obs p95", "obs cpu", "obs Hz", "none wall", "none cpu",
                    "none Hz", "note"):
-        table.add_column(column, justify="left" if column in ("planner", "note") else "right")
+        table.add_column(column, justify="left" if column in ("planner", "note") else "right",
+                         no_wrap=column == "planner")
+
+    def rate(hz: float) -> str:
+        return f"{hz:.0f}" if hz < 1e4 else ">10k"
+
     for r in results:
-        table.add_row(r.planner, str(r.frames), f"{r.ms_frame_p50:.2f}", f"{r.ms_frame_p95:.2f}",
-                      f"{r.cpu_ms_frame_p50:.2f}", f"{r.hz_frame_cpu:.0f}", f"{r.ms_none_p50:.3f}",
-                      f"{r.cpu_ms_none_p50:.3f}", f"{r.hz_none_cpu:.0f}", r.error or "")
+        table.add_row(r.planner, str(r.frames), f"{r.ms_frame_p50:.2f}", f"{r.ms_frame_p95:.1f}",
+                      f"{r.cpu_ms_frame_p50:.2f}", rate(r.hz_frame_cpu), f"{r.ms_none_p50:.2f}",
+                      f"{r.cpu_ms_none_p50:.2f}", rate(r.hz_none_cpu), r.error or "")
     return table

@@ -18,6 +18,7 @@ from typing import ClassVar
 
 import numpy as np
 from rider_bench.methods.expert_path import ExpertPathConfig, PlanningGrid, plan_route_path
+from rider_bench.worlds.world import World
 
 from rider_bench.planner import Action, Observation, Task
 
@@ -37,7 +38,7 @@ class ExpertConfig:
     heading_gain: float = 1.5  # rad/s of yaw rate per rad of bearing to the lookahead point (at least)
     turn_speed_floor: float = 0.4  # m/s allowed at |omega| >= 1 rad/s
     turn_speed_span: float = 2.0  # m/s more allowed as |omega| falls to 0 (quadratically)
-    stuck_seconds: float = 2.5  # commanded forward but not moving for this long: back off
+    stuck_seconds: float = 2.5  # no real motion (0.3 m or 0.25 rad) for this long: back off
     backoff_seconds: float = 1.0
 
 
@@ -57,7 +58,6 @@ class ExpertPlanner:
         self.path = np.zeros((1, 2))
         self._last = Action(0.0, 0.0)
         self._pose = np.zeros(3)
-        self._pose_time = 0.0
 
     # Planner protocol -------------------------------------------------------------------------
 
@@ -79,7 +79,7 @@ class ExpertPlanner:
         else:
             self._start(task)
 
-    def reset_with_world(self, task: Task, world) -> None:
+    def reset_with_world(self, task: Task, world: World) -> None:
         """Reset from a World object directly (tests and hand-built worlds)."""
         self._task = task
         self._grid = PlanningGrid.build(world, self.cfg.path)

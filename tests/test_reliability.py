@@ -146,3 +146,18 @@ def test_sigkill_mid_run_then_the_same_run_resumes(world, tmp_path):
     row = df[df.trial_index == 0].iloc[0]
     assert (row.reason, row.distance, row.time) == (again.reason, pytest.approx(again.distance, abs=1e-9),
                                                     pytest.approx(again.time, abs=1e-9))
+
+
+def test_workers_that_cannot_start_are_reported_not_stored_as_crashes(tmp_path):
+    # A script without a main guard: every spawned worker re-runs it and dies while starting.
+    script = tmp_path / "unguarded.py"
+    db = tmp_path / "r.sqlite"
+    script.write_text(
+        "from rider_bench.runner import run_trials\n"
+        "from rider_bench.worlds.testing import flat_world\n"
+        f"run_trials(flat_world(route_length=6.0), ['pursuit'], trials=1, db={str(db)!r}, progress=False)\n"
+    )
+    done = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, timeout=300)
+    assert done.returncode != 0
+    assert "__name__ == '__main__'" in done.stderr
+    assert _count(db) == 0  # nothing was stored as a worker crash

@@ -182,3 +182,30 @@ def test_route_features_follow_the_route_polyline():
     assert f["route_bearing_6m"] > 0.0  # the route turns left 4 m ahead
     assert f["route_turn_ahead"] == pytest.approx(np.pi / 2)
     assert f["route_heading_error"] == pytest.approx(0.0)
+
+
+@pytest.mark.slow
+def test_expert_plans_around_a_pole_and_reaches_the_goal():
+    from rider_bench.methods.expert import ExpertPlanner
+    from rider_bench.worlds.testing import flat_world
+    from rider_bench.worlds.world import Obstacle
+
+    from rider_bench.sim.episode import run_trial
+    from rider_bench.trial import EpisodeConfig
+
+    pole = Obstacle(kind="lamp", shape="cylinder", x=6.0, y=0.0, yaw=0.0, size=(0.12, 0.12, 4.0),
+                    color=(0.3, 0.3, 0.3))
+    world = flat_world(route_length=12.0, obstacles=(pole,))
+    expert = ExpertPlanner()
+    task = Task(world="flat", section="test", waypoints=world.route, start_pose=np.zeros(3))
+    expert.reset_with_world(task, world)
+    clearance = np.hypot(expert.path[:, 0] - pole.x, expert.path[:, 1] - pole.y) - pole.size[0]
+    assert clearance.min() >= expert.cfg.path.half_width + expert.cfg.path.margin - 0.05
+    assert np.linalg.norm(expert.path[-1] - world.route[-1]) < 0.5
+
+    class _FlatWorldExpert(ExpertPlanner):  # the flat test world is not a named world: hand it over
+        def reset(self, task, seed):
+            self.reset_with_world(task, world)
+
+    result = run_trial(world, _FlatWorldExpert(), EpisodeConfig(max_time=40.0), seed=0)
+    assert result.reason == "goal", (result.reason, result.error)

@@ -9,6 +9,10 @@ core), plus the ratio to the toy loop, which is what the cost and the model add.
 
 from __future__ import annotations
 
+import os
+
+os.environ.setdefault("OMP_NUM_THREADS", "1")  # numpy's BLAS pool too: the claim is one thread
+
 import argparse
 import statistics
 import time

@@ -23,6 +23,7 @@ GROUP_GROUND = 1
 GROUP_OBSTACLE = 2
 GROUP_BODY = 4
 GROUP_WHEEL = 8
+MAX_COMPOUND_SHAPES = 16  # PyBullet's MAX_COMPOUND_COLLISION_SHAPES
 TILE_SIZE = 1000.0  # metres per obstacle compound body
 MAXIMAL = True  # obstacle bodies as rigid bodies (faster broadphase than fixed-base multibodies)
 
@@ -81,8 +82,12 @@ def _add_obstacles(client: int, obs: ObstacleSet, scene: Scene) -> None:
         return
     tiles = np.floor(np.stack([obs.x, obs.y], axis=1) / TILE_SIZE).astype(np.int64)
     keys, inverse = np.unique(tiles, axis=0, return_inverse=True)
-    for k in range(len(keys)):
-        members = np.nonzero(inverse.ravel() == k)[0]
+    # PyBullet keeps only the first MAX_COMPOUND_SHAPES children of a compound and drops the
+    # rest without a word, so each tile is split into compounds of at most that many shapes.
+    groups = [chunk for k in range(len(keys))
+              for chunk in np.array_split(np.nonzero(inverse.ravel() == k)[0],
+                                          -(-int(np.sum(inverse.ravel() == k)) // MAX_COMPOUND_SHAPES))]
+    for members in groups:
         types, radii, halves, lengths, positions, orientations = [], [], [], [], [], []
         for i in members:
             hz = 0.5 * (obs.z1[i] - obs.z0[i])

@@ -24,9 +24,11 @@ bench: install
 	$(BIN)/rider-bench table --world marsh --paper
 
 # The full paper protocol: both worlds, every planner, 5 trials, 2 workers.
+# --act-timeout 10: a shared, loaded machine can stretch one act() past the 2 s default.
+PROTOCOL_PLANNERS := mppi-s,mppi-g,tral,ecgm,rider,sb3-ppo,pursuit
 tables: install
-	$(BIN)/rider-bench run --world urban --workers 2
-	$(BIN)/rider-bench run --world marsh --workers 2
+	$(BIN)/rider-bench run --world urban --planners $(PROTOCOL_PLANNERS) --workers 2 --act-timeout 10
+	$(BIN)/rider-bench run --world marsh --planners $(PROTOCOL_PLANNERS) --workers 2 --act-timeout 10
 	$(BIN)/rider-bench table --paper --format md --out results/tables
 	$(BIN)/rider-bench plot trajectories --world urban
 	$(BIN)/rider-bench plot trajectories --world marsh

@@ -105,6 +105,11 @@ BUDGETS: dict[str, Budget] = {
     "full": Budget(name="full", rounds=400, max_minutes=50.0, episodes_per_round=4, episode_seconds=25.0,
                    seed_rounds=3, model_updates=100, behavior_updates=60, imagination_starts=256,
                    replay_steps=40_000, route_length=60.0, batch_windows=10),
+    # The full run resumed for ~22 more minutes (used once the simulator's obstacle-collision fix
+    # landed, on a checkpoint trained before it): same settings, a later wall-clock bound.
+    "extend": Budget(name="extend", rounds=400, max_minutes=72.0, episodes_per_round=4, episode_seconds=25.0,
+                     seed_rounds=0, model_updates=100, behavior_updates=60, imagination_starts=256,
+                     replay_steps=40_000, route_length=60.0, batch_windows=10),
 }
 
 

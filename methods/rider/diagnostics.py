@@ -4,7 +4,7 @@ On freshly collected episodes (never trained on) it reports
 * head quality on T_u's latents: R^2 against a constant predictor (latent collapse shows as R^2 ~ 0);
 * open-loop model error over the horizon: D_v rolled k = 1..H steps from an encoded frame with
   the recorded commands, heads read on the imagined latent, compared with the true labels at k;
-* how often the actor's mean command differs from the expert's on the same frames.
+* the imagined return of the actor's mean policy against constant commands, in its own model.
 
     python -m rider_bench.methods.rider.diagnostics [--world urban] [--section eval] [--episodes 3]
 """
@@ -22,9 +22,11 @@ from rider_bench.rewards import FINAL_WEIGHTS
 
 from .checkpoint import RiderNetworks, load_checkpoint
 from .data import Collector, EpisodeRecord, NoisyExpertPolicy
-from .features import encoder_inputs
+from .features import encoder_inputs, goal_features
 from .heads import OBSTACLE_REWARD_FLOOR
 from .planner import DEFAULT_CHECKPOINT
+from .rehearsal import step_reward
+from .world_model import move_waypoint
 
 
 def r_squared(pred: np.ndarray, target: np.ndarray) -> float:
@@ -95,6 +97,31 @@ def model_report(nets: RiderNetworks, episodes: list[EpisodeRecord]) -> dict:
             "clearance_variance": clear_var, "open_loop_mse_by_step": horizon, "latent_std": latent_std}
 
 
+@torch.no_grad()
+def policy_comparison(nets: RiderNetworks, episodes: list[EpisodeRecord],
+                      weights: tuple[float, float, float] = FINAL_WEIGHTS) -> dict[str, float]:
+    """Discounted imagined return over H steps (D_v means) from every frame, for the actor's mean
+    policy and for constant commands: whether the actor is optimal in its own model."""
+    cfg, model = nets.cfg, nets.model
+    z0 = torch.cat([episode_latents(nets, r) for r in episodes if r.length >= 2])
+    wp0 = torch.cat([torch.as_tensor(r.arrays["waypoint"]) for r in episodes if r.length >= 2])
+    policies = {"actor_mean": None, "forward": [1.0, 0.0], "half": [0.2, 0.0], "stop": [-0.6, 0.0],
+                "reverse": [-1.0, 0.0]}
+    out = {}
+    for name, command in policies.items():
+        z, wp, total = z0, wp0, torch.zeros(len(z0))
+        for t in range(cfg.horizon):
+            goal = goal_features(wp, cfg.goal_feature_range)
+            a = nets.actor.mode(z, goal) if command is None else torch.tensor([command]).expand(len(z), 2)
+            next_wp = move_waypoint(wp, model.displacement(z, a))
+            z_next = model.dynamics(z, a).mean
+            reward, _ = step_reward(wp, next_wp, model.state_heads(z_next), weights, cfg)
+            total += cfg.gamma ** t * reward
+            z, wp = z_next, next_wp
+        out[name] = float(total.mean())
+    return out
+
+
 def main(argv: list[str] | None = None) -> None:
     from rider_bench.worlds.generate import load_world
 
@@ -118,11 +145,13 @@ def main(argv: list[str] | None = None) -> None:
     collector.close()
     report = {"checkpoint": args.checkpoint, "world": args.world, "section": args.section,
               "episodes": [{"frames": e.length, "reason": e.reason} for e in episodes],
-              "training": nets.meta, **model_report(nets, episodes)}
+              "training": nets.meta, **model_report(nets, episodes),
+              "imagined_return_by_policy": policy_comparison(nets, episodes)}
     out = Path(args.out or f"results/training/rider_diagnostics_{args.world}_{args.section}.json")
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(json.dumps(report, indent=2))
-    print(json.dumps({k: report[k] for k in ("frames", "head_r2", "latent_std")}, indent=2))
+    print(json.dumps({k: report[k] for k in ("frames", "head_r2", "latent_std", "imagined_return_by_policy")},
+                     indent=2))
     steps = report["open_loop_mse_by_step"]
     for k in (1, 2, 4, 8, nets.cfg.horizon):
         if k in steps:

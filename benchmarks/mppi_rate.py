@@ -20,8 +20,8 @@ import time
 import numpy as np
 import torch
 from pytorch_mppi import MPPI
-from rider_bench.methods.mppi import MPPIG, MPPIS, SamplerSettings
 
+from rider_bench.methods.mppi import MPPIG, MPPIS, SamplerSettings
 from rider_bench.planner import ELEVATION_SHAPE, Observation, RobotState, Task
 
 

@@ -18,9 +18,9 @@ from dataclasses import dataclass
 import numpy as np
 import torch
 from pytorch_mppi import MPPI
+
 from rider_bench.methods.mppi_cost import MPPI_G, MPPI_S, CostWeights, TrajectoryCost, build_cost_map
 from rider_bench.methods.mppi_model import CONTROL_DIM, STATE_DIM, VELOCITY_DIM, SkidSteerModel
-
 from rider_bench.planner import Action, Observation, Task
 
 

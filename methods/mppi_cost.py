@@ -20,10 +20,10 @@ from functools import cache
 
 import numpy as np
 import torch
-from rider_bench.methods.mppi_cost_to_go import cost_to_go
-from rider_bench.methods.mppi_model import SkidSteerModel
 from scipy import ndimage
 
+from rider_bench.methods.mppi_cost_to_go import cost_to_go
+from rider_bench.methods.mppi_model import SkidSteerModel
 from rider_bench.planner import ELEVATION_RESOLUTION, ELEVATION_SHAPE
 
 # ---- Map geometry -------------------------------------------------------------------------

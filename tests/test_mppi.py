@@ -8,6 +8,7 @@ from dataclasses import dataclass
 import numpy as np
 import pytest
 import torch
+
 from rider_bench.methods.mppi import MPPIG, MPPIS, SamplerSettings
 from rider_bench.methods.mppi_cost import (
     LETHAL_COST,
@@ -18,12 +19,11 @@ from rider_bench.methods.mppi_cost import (
     map_lookup,
 )
 from rider_bench.methods.mppi_model import SkidSteerModel
-from rider_bench.worlds.testing import flat_world
-from rider_bench.worlds.world import Obstacle
-
 from rider_bench.planner import ELEVATION_SHAPE, Action, Observation, Planner, RobotState, Task
 from rider_bench.sim.episode import Episode
 from rider_bench.trial import EpisodeConfig, TrialResult
+from rider_bench.worlds.testing import flat_world
+from rider_bench.worlds.world import Obstacle
 
 DT = 1.0 / 15.0
 FAR = np.array([20.0, 0.0])  # a waypoint beyond the map

@@ -21,6 +21,7 @@ import pandas as pd
 
 from rider_bench.metrics import FAILURE_REASONS, failure_breakdown, is_failure, select_protocol, summarize
 from rider_bench.paper_values import (
+    PAPER_PLANNERS,
     PAPER_TABLES,
     PAPER_TRIALS,
     TABLE_CAPTIONS,
@@ -165,9 +166,11 @@ def build_table(
                                              "tt_mean", "tt_std", "one_run")})
         paper_cells = _paper_cells(paper_rows.get(planner))
         any_dagger |= bool(paper_rows.get(planner) and paper_rows[planner].successes == 1)
-        row = [display_name(planner), fr, dt, tt]
+        # Rows beyond the paper's five methods are marked, so nobody reads them as the paper's.
+        label = display_name(planner) if planner in PAPER_PLANNERS else f"{display_name(planner)} (extra)"
+        row = [label, fr, dt, tt]
         if paper:
-            row = [display_name(planner), fr, paper_cells[0], dt, paper_cells[1], tt, paper_cells[2]]
+            row = [label, fr, paper_cells[0], dt, paper_cells[1], tt, paper_cells[2]]
             p_row = paper_rows.get(planner)
             if p_row is not None:
                 record["paper_failures"] = p_row.failures

@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import torch
+
 from rider_bench.methods.rider.behavior import Actor, Critic, normalise_action, scale_action
 from rider_bench.methods.rider.config import RiderConfig
 from rider_bench.methods.rider.features import encoder_inputs
@@ -194,11 +195,10 @@ def test_imagined_returns_rise_with_actor_critic_on_toy_model():
 def test_quick_training_gives_a_checkpoint_that_completes_a_trial(tmp_path):
     from rider_bench.methods.rider.planner import RiderPlanner
     from rider_bench.methods.rider.trainer import train
-    from rider_bench.worlds.testing import flat_world
-    from rider_bench.worlds.world import Obstacle
-
     from rider_bench.sim.episode import run_trial
     from rider_bench.trial import REASONS, EpisodeConfig
+    from rider_bench.worlds.testing import flat_world
+    from rider_bench.worlds.world import Obstacle
 
     tree = Obstacle(kind="tree", shape="cylinder", x=12.0, y=1.5, yaw=0.0, size=(0.3, 0.3, 3.0),
                     color=(0.3, 0.2, 0.1))
@@ -216,9 +216,8 @@ def test_quick_training_gives_a_checkpoint_that_completes_a_trial(tmp_path):
 
 
 def test_bad_checkpoint_is_one_line_user_error(tmp_path):
-    from rider_bench.methods.rider.checkpoint import RiderNetworks, load_checkpoint, save_checkpoint
-
     from rider_bench.errors import UserError
+    from rider_bench.methods.rider.checkpoint import RiderNetworks, load_checkpoint, save_checkpoint
 
     with pytest.raises(UserError, match="not found"):
         load_checkpoint(tmp_path / "missing.pt")

@@ -12,12 +12,12 @@ from typing import Protocol
 
 import numpy as np
 import torch
-from rider_bench.worlds.world import World
 
 from rider_bench.gym_env import sample_segment, world_for_segment
 from rider_bench.planner import Action, Observation, Task
 from rider_bench.rewards import reward_terms
 from rider_bench.trial import EpisodeConfig
+from rider_bench.worlds.world import World
 
 from .behavior import normalise_action
 from .config import RiderConfig

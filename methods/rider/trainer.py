@@ -18,11 +18,11 @@ from pathlib import Path
 import numpy as np
 import torch
 from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
-from rider_bench.worlds.world import World
 
 from rider_bench.errors import UserError
 from rider_bench.planner import Action, Observation, Task
 from rider_bench.rewards import FINAL_WEIGHTS, curriculum_weights
+from rider_bench.worlds.world import World
 
 from .behavior import scale_action
 from .checkpoint import RiderNetworks, load_checkpoint, save_checkpoint

@@ -21,9 +21,9 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 from rich.console import Console  # noqa: E402
 from rich.table import Table  # noqa: E402
-from rider_bench.worlds.generate import load_world  # noqa: E402
 
 from rider_bench.runner import run_trials  # noqa: E402
+from rider_bench.worlds.generate import load_world  # noqa: E402
 
 
 def outcomes(summary) -> dict:

@@ -21,13 +21,13 @@ import time
 import numpy as np
 from rich.console import Console
 from rich.table import Table
-from rider_bench.worlds.world import World
 
 from rider_bench.planner import Action
 from rider_bench.sim import kernels
 from rider_bench.sim.episode import Episode, Privileged
 from rider_bench.sim.sensors import TrueState
 from rider_bench.trial import EpisodeConfig
+from rider_bench.worlds.world import World
 
 
 def load(name: str) -> World:

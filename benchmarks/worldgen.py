@@ -17,11 +17,12 @@ import json
 import time
 
 import numpy as np
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import dijkstra
+
 from rider_bench.worlds.generate import generate, load_spec, obstacle_counts
 from rider_bench.worlds.routing import world_drivable
 from rider_bench.worlds.world import World
-from scipy.sparse import coo_matrix
-from scipy.sparse.csgraph import dijkstra
 
 
 def _segment_distance(points: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:

@@ -20,6 +20,7 @@ from pathlib import Path
 from typing import ClassVar
 
 import numpy as np
+
 from rider_bench.methods.lfd_model import (
     CHECKPOINT_DIR,
     Z_CLIP,
@@ -36,7 +37,6 @@ from rider_bench.methods.tral import (
     fit_expected_behaviour,
     print_modality_weights,
 )
-
 from rider_bench.planner import Action, Observation, Task
 from rider_bench.trial import EpisodeConfig
 
@@ -188,6 +188,7 @@ def train(world: str = "urban", section: str = "train", budget: str = "full", ou
     """Fit the expected model on expert demos, then alternate rollouts and offset refits."""
     from rich.console import Console
     from rich.table import Table
+
     from rider_bench.methods.expert import record_demos
     from rider_bench.methods.lfd_rollout import drive_episodes, episode_worlds
 

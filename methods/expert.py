@@ -17,10 +17,10 @@ from pathlib import Path
 from typing import ClassVar
 
 import numpy as np
-from rider_bench.methods.expert_path import ExpertPathConfig, PlanningGrid, plan_route_path
-from rider_bench.worlds.world import World
 
+from rider_bench.methods.expert_path import ExpertPathConfig, PlanningGrid, plan_route_path
 from rider_bench.planner import Action, Observation, Task
+from rider_bench.worlds.world import World
 
 
 @dataclass(frozen=True)
@@ -251,6 +251,7 @@ def record_demos(world: str = "urban", episodes: int = 10, out: Path | None = No
     with the same settings is returned as it is.
     """
     from rich.console import Console
+
     from rider_bench.methods.lfd_rollout import drive_episodes, episode_worlds
     from rider_bench.methods.terrain_features import (
         FEATURE_MODALITY,

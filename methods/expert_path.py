@@ -12,8 +12,9 @@ import heapq
 from dataclasses import dataclass
 
 import numpy as np
-from rider_bench.worlds.world import Obstacle, World
 from scipy import ndimage
+
+from rider_bench.worlds.world import Obstacle, World
 
 # Fraction of full speed the expert drives on each terrain class; unknown classes fall back on friction.
 TERRAIN_SPEED = {

@@ -13,10 +13,10 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-from rider_bench.methods.sparse_regression import SparseFit, Standardizer, fit_sparse_regression
-from rider_bench.methods.terrain_features import FEATURES_VERSION
 
 from rider_bench.errors import UserError
+from rider_bench.methods.sparse_regression import SparseFit, Standardizer, fit_sparse_regression
+from rider_bench.methods.terrain_features import FEATURES_VERSION
 
 CHECKPOINT_FORMAT = 1
 CHECKPOINT_DIR = Path(__file__).resolve().parent / "checkpoints"

@@ -11,11 +11,11 @@ from collections.abc import Callable
 from dataclasses import dataclass, replace
 
 import numpy as np
-from rider_bench.methods.terrain_features import FeatureExtractor
-from rider_bench.worlds.world import World
 
+from rider_bench.methods.terrain_features import FeatureExtractor
 from rider_bench.planner import Action, Observation, Task
 from rider_bench.trial import EpisodeConfig, TrialResult
+from rider_bench.worlds.world import World
 
 FrameCallback = Callable[[Observation, np.ndarray, Action], None]
 

@@ -20,12 +20,12 @@ from typing import Any
 import numpy as np
 import torch
 from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
-from rider_bench.worlds.world import World
 from stable_baselines3.common.callbacks import BaseCallback
 
 from rider_bench.errors import UserError
 from rider_bench.gym_env import ActionScaling, RiderNavEnv, encode_observation
 from rider_bench.planner import Action, Observation, Task
+from rider_bench.worlds.world import World
 
 from .sb3_policy import PolicySpec, load_checkpoint, save_checkpoint, to_policy_observation
 

@@ -14,6 +14,7 @@ from pathlib import Path
 from typing import ClassVar
 
 import numpy as np
+
 from rider_bench.methods.lfd_model import (
     CHECKPOINT_DIR,
     Z_CLIP,
@@ -22,7 +23,6 @@ from rider_bench.methods.lfd_model import (
     save_checkpoint,
 )
 from rider_bench.methods.terrain_features import FEATURE_MODALITY, FEATURE_NAMES, MODALITIES, FeatureExtractor
-
 from rider_bench.planner import Action, Observation, Task
 
 DEFAULT_CHECKPOINT = CHECKPOINT_DIR / "tral.npz"

@@ -11,7 +11,6 @@ import time
 from pathlib import Path
 
 from rider_bench.methods.pursuit import PurePursuitPlanner
-
 from rider_bench.planner import Action, Observation, Task
 
 CRASH_MARKER_ENV = "RIDER_BENCH_TEST_CRASH_MARKER"

@@ -7,12 +7,12 @@ import re
 from pathlib import Path
 
 import pytest
-from rider_bench.worlds.generate import resolve_spec_path
 from typer.testing import CliRunner
 
 from rider_bench.cli import app
 from rider_bench.store import Store
 from rider_bench.trial import REASONS
+from rider_bench.worlds.generate import resolve_spec_path
 
 runner = CliRunner()
 

@@ -10,15 +10,15 @@ import gymnasium as gym
 import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env as gym_check_env
-from rider_bench.methods.sb3_baseline import BUDGETS, SB3PPOPlanner, train_ppo
-from rider_bench.worlds.testing import flat_world
 from stable_baselines3.common.env_checker import check_env as sb3_check_env
 
 from rider_bench.errors import UserError
 from rider_bench.gym_env import ActionScaling, RiderNavEnv, sample_segment, world_for_segment
+from rider_bench.methods.sb3_baseline import BUDGETS, SB3PPOPlanner, train_ppo
 from rider_bench.rewards import FINAL_WEIGHTS
 from rider_bench.sim.episode import run_trial
 from rider_bench.trial import REASONS, EpisodeConfig
+from rider_bench.worlds.testing import flat_world
 
 
 def small_env(**kwargs) -> RiderNavEnv:

@@ -5,6 +5,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+
+from rider_bench.errors import UserError
 from rider_bench.methods.ecgm import OFFSET_NAMES, ECGMPlanner, OffsetSamples, fit_offset_model
 from rider_bench.methods.lfd_model import LinearBehaviour, load_checkpoint, save_checkpoint
 from rider_bench.methods.sparse_regression import Standardizer
@@ -15,8 +17,6 @@ from rider_bench.methods.terrain_features import (
     FeatureExtractor,
 )
 from rider_bench.methods.tral import EXPECTED_GROUPS, EXPECTED_NAMES, TRALPlanner
-
-from rider_bench.errors import UserError
 from rider_bench.planner import (
     CAMERA_SHAPE,
     ELEVATION_SHAPE,
@@ -139,10 +139,9 @@ def quick_checkpoints(tmp_path_factory):
 
 @pytest.mark.slow
 def test_quick_training_gives_checkpoints_that_complete_a_short_trial(quick_checkpoints):
-    from rider_bench.worlds.testing import flat_world
-
     from rider_bench.sim.episode import run_trial
     from rider_bench.trial import REASONS, EpisodeConfig
+    from rider_bench.worlds.testing import flat_world
 
     out, tral_path, ecgm_path = quick_checkpoints
     with np.load(out / "urban_train_quick_demos.npz", allow_pickle=False) as demos:
@@ -187,11 +186,10 @@ def test_route_features_follow_the_route_polyline():
 @pytest.mark.slow
 def test_expert_plans_around_a_pole_and_reaches_the_goal():
     from rider_bench.methods.expert import ExpertPlanner
-    from rider_bench.worlds.testing import flat_world
-    from rider_bench.worlds.world import Obstacle
-
     from rider_bench.sim.episode import run_trial
     from rider_bench.trial import EpisodeConfig
+    from rider_bench.worlds.testing import flat_world
+    from rider_bench.worlds.world import Obstacle
 
     pole = Obstacle(kind="lamp", shape="cylinder", x=6.0, y=0.0, yaw=0.0, size=(0.12, 0.12, 4.0),
                     color=(0.3, 0.3, 0.3))

@@ -4,12 +4,12 @@ import numpy as np
 import pandas as pd
 import pytest
 from matplotlib import image as mpimg
-from rider_bench.worlds.world import Obstacle, TerrainClass, World
 from trial_rows import trial_row, trials_frame
 
 from rider_bench import plots
 from rider_bench.errors import UserError
 from rider_bench.metrics import summarize
+from rider_bench.worlds.world import Obstacle, TerrainClass, World
 
 
 def _png_shape(path):

@@ -6,9 +6,9 @@ import math
 
 import numpy as np
 import pytest
-from rider_bench.methods.pursuit import PurePursuitPlanner
 
 from rider_bench.latency import measure_planner
+from rider_bench.methods.pursuit import PurePursuitPlanner
 from rider_bench.planner import Observation, RobotState, Task
 
 TASK = Task("test", "eval", waypoints=np.array([[10.0, 0.0], [10.0, 10.0]]), start_pose=np.zeros(3))

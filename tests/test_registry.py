@@ -6,8 +6,8 @@ import sys
 import textwrap
 
 import pytest
-from rider_bench.methods.pursuit import PurePursuitPlanner, PursuitConfig
 
+from rider_bench.methods.pursuit import PurePursuitPlanner, PursuitConfig
 from rider_bench.registry import (
     DEFAULT_PLANNERS,
     PlannerLoadError,

@@ -15,11 +15,11 @@ from pathlib import Path
 
 import pytest
 from faulty_planners import CRASH_MARKER_ENV
-from rider_bench.worlds.testing import flat_world
 
 from rider_bench.runner import run_trials
 from rider_bench.store import Store
 from rider_bench.trial import EpisodeConfig
+from rider_bench.worlds.testing import flat_world
 
 CONFIG = EpisodeConfig(obs_hz=5.0, control_hz=15.0, act_timeout_s=1.0)
 FAULTY = ["RaiseInReset", "RaiseInAct", "NaNAction", "InfAction", "HugeAction", "HangInAct", "ExitInAct",

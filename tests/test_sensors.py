@@ -4,8 +4,6 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from rider_bench.worlds.testing import flat_world
-from rider_bench.worlds.world import Obstacle
 
 from rider_bench.planner import CAMERA_SHAPE, ELEVATION_SHAPE, LIDAR_SHAPE, STATE_DIM, Action, Observation
 from rider_bench.sim import kernels
@@ -14,6 +12,8 @@ from rider_bench.sim.obstacles import ObstacleSet
 from rider_bench.sim.sensors import SensorConfig, lidar_rays
 from rider_bench.sim.terrain import TerrainGrid
 from rider_bench.trial import EpisodeConfig
+from rider_bench.worlds.testing import flat_world
+from rider_bench.worlds.world import Obstacle
 
 CFG = EpisodeConfig(start_jitter=0.0)
 

@@ -7,12 +7,12 @@ import time
 
 import numpy as np
 import pybullet as p
-from rider_bench.worlds.testing import CLASS_INDEX, flat_world
-from rider_bench.worlds.world import Obstacle
 
 from rider_bench.planner import Action, Task
 from rider_bench.sim.episode import Episode, run_trial
 from rider_bench.trial import EpisodeConfig
+from rider_bench.worlds.testing import CLASS_INDEX, flat_world
+from rider_bench.worlds.world import Obstacle
 
 NO_JITTER = EpisodeConfig(start_jitter=0.0)
 

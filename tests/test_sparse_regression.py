@@ -2,6 +2,7 @@
 
 import numpy as np
 import pytest
+
 from rider_bench.methods.sparse_regression import (
     Standardizer,
     fit_sparse_regression,

@@ -8,6 +8,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+
 from rider_bench.worlds.generate import (
     WorldSpecError,
     generate,

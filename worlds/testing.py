@@ -9,6 +9,7 @@ from __future__ import annotations
 from collections.abc import Callable, Sequence
 
 import numpy as np
+
 from rider_bench.worlds.world import Obstacle, TerrainClass, World
 
 # Terrain classes of the test worlds. The benchmark worlds declare their own in their TOML.

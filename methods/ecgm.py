@@ -36,6 +36,7 @@ from rider_bench.methods.tral import (
     expected_input,
     fit_expected_behaviour,
     print_modality_weights,
+    training_demos,
 )
 from rider_bench.planner import Action, Observation, Task
 from rider_bench.trial import EpisodeConfig
@@ -189,18 +190,12 @@ def train(world: str = "urban", section: str = "train", budget: str = "full", ou
     from rich.console import Console
     from rich.table import Table
 
-    from rider_bench.methods.expert import record_demos
     from rider_bench.methods.lfd_rollout import drive_episodes, episode_worlds
 
-    episodes, route_length = budget_plan(budget)
+    budget_plan(budget)  # an unknown budget is a user error before ROUNDS is looked up
     rounds, rollouts, stretch = ROUNDS[budget]
     out = Path(out) if out is not None else DEFAULT_CHECKPOINT
-    # Quick runs keep their demos beside the checkpoint (shared by TRAL and ECGM, never the real ones).
-    demos_path = out.parent / f"{Path(world).stem}_{section}_quick_demos.npz" if budget == "quick" else None
-    demos = record_demos(world=world, episodes=episodes, out=demos_path, seed=seed, section=section,
-                         progress=progress, route_length=route_length)
-    with np.load(demos, allow_pickle=False) as d:
-        x, y = d["features"], d["actions"]
+    demos, x, y = training_demos(world, section, budget, out, seed, progress)
     cfg = ECGMConfig()
     expected = fit_expected_behaviour(x, y)
     planner = ECGMPlanner(expected=expected, offset=None, config=cfg)

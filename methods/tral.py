@@ -61,6 +61,22 @@ def budget_plan(budget: str) -> tuple[int, float | None]:
     return BUDGETS[budget]
 
 
+def training_demos(world: str, section: str, budget: str, out: Path, seed: int,
+                   progress: bool) -> tuple[Path, np.ndarray, np.ndarray]:
+    """Record (or reuse) the expert demonstrations a budget asks for; returns (path, features, actions).
+
+    Shared by TRAL's and ECGM's trainers, so both fit the same demonstrations."""
+    from rider_bench.methods.expert import record_demos
+
+    episodes, route_length = budget_plan(budget)
+    # Quick runs keep their demos beside the checkpoint (shared by TRAL and ECGM, never the real ones).
+    demos_path = out.parent / f"{Path(world).stem}_{section}_quick_demos.npz" if budget == "quick" else None
+    demos = record_demos(world=world, episodes=episodes, out=demos_path, seed=seed, section=section,
+                         progress=progress, route_length=route_length)
+    with np.load(demos, allow_pickle=False) as d:
+        return demos, d["features"], d["actions"]
+
+
 def fit_expected_behaviour(features: np.ndarray, actions: np.ndarray,
                            cfg: TRALFitConfig = TRALFitConfig()) -> LinearBehaviour:
     """The demonstrated behaviour model: full features (n, N_FEATURES) -> expert (v, omega) (n, 2)."""
@@ -132,16 +148,8 @@ def print_modality_weights(model: LinearBehaviour, title: str) -> None:
 def train(world: str = "urban", section: str = "train", budget: str = "full", out: Path | None = None,
           seed: int = 0, progress: bool = True) -> Path:
     """Record expert demonstrations, fit the sparse behaviour model, write the checkpoint."""
-    from rider_bench.methods.expert import record_demos
-
-    episodes, route_length = budget_plan(budget)
     out = Path(out) if out is not None else DEFAULT_CHECKPOINT
-    # Quick runs keep their demos beside the checkpoint (shared by TRAL and ECGM, never the real ones).
-    demos_path = out.parent / f"{Path(world).stem}_{section}_quick_demos.npz" if budget == "quick" else None
-    demos = record_demos(world=world, episodes=episodes, out=demos_path, seed=seed, section=section,
-                         progress=progress, route_length=route_length)
-    with np.load(demos, allow_pickle=False) as d:
-        x, y = d["features"], d["actions"]
+    demos, x, y = training_demos(world, section, budget, out, seed, progress)
     cfg = TRALFitConfig()
     model = fit_expected_behaviour(x, y, cfg)
     rmse = np.sqrt(np.mean((model.predict(expected_input(x)) - y) ** 2, axis=0))

@@ -143,8 +143,29 @@ def execute_trial(spec: TrialSpec, world: World) -> TrialOutcome:
     return TrialOutcome(spec.key, result, socket.gethostname(), started_at)
 
 
+PARENT_POLL_S = 1.0  # how often a pool worker checks that the run that spawned it still lives
+
+
+def exit_with_parent(parent_pid: int, poll_s: float = PARENT_POLL_S) -> threading.Thread:
+    """Ends this process soon after `parent_pid` dies, SIGKILL included.
+
+    A killed `run` must not leave workers burning CPU on trials nobody will store. A daemon
+    thread polls the parent (os.getppid() changes once the process is re-parented); it runs
+    between the trial's short simulator and planner calls, so the worker goes within seconds.
+    """
+    def watch() -> None:
+        while os.getppid() == parent_pid:
+            time.sleep(poll_s)
+        os._exit(3)
+
+    thread = threading.Thread(target=watch, name="exit-with-parent", daemon=True)
+    thread.start()
+    return thread
+
+
 def worker_main(conn, world: World) -> None:
     """A local pool worker: receive specs, send ("started", key), then ("done", outcome)."""
+    exit_with_parent(os.getppid())
     os.environ.setdefault("OMP_NUM_THREADS", "1")
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the parent's to handle; it stops us
     while True:

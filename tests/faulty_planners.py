@@ -88,3 +88,12 @@ class CrashOnce(PurePursuitPlanner):
             marker.write_text("crashed once")
             os.kill(os.getpid(), signal.SIGKILL)
         return super().act(obs)
+
+
+class SlowStandStill(_Faulty):
+    """Thinks 0.2 s per act() (well inside the limit) and never moves: a trial that lasts until
+    the stuck rule ends it, tens of seconds of wall time, for killing a run mid-trial."""
+
+    def act(self, obs: Observation | None) -> Action:
+        time.sleep(0.2)
+        return Action(0.0, 0.0)

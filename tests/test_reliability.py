@@ -101,6 +101,43 @@ def _count(db: Path) -> int:
         return 0
 
 
+def _group_ends_within(pgid: int, seconds: float) -> bool:
+    """True once no process of the group is left (a killed run's workers must follow it)."""
+    deadline = time.monotonic() + seconds
+    while time.monotonic() < deadline:
+        try:
+            os.killpg(pgid, 0)
+        except ProcessLookupError:
+            return True
+        time.sleep(0.2)
+    return False
+
+
+def test_a_killed_runs_worker_stops_mid_trial(tmp_path):
+    """SIGKILL of `run` must not leave its pool worker driving a trial nobody will store."""
+    script = (
+        f"import sys; sys.path.insert(0, {str(TESTS_DIR)!r})\n"
+        "from rider_bench.runner import run_trials\n"
+        "from rider_bench.trial import EpisodeConfig\n"
+        "from rider_bench.worlds.testing import flat_world\n"
+        "run_trials(flat_world(route_length=6.0), ['faulty_planners:SlowStandStill'], trials=1,\n"
+        f"           db={str(tmp_path / 'k.sqlite')!r}, workers=1,\n"
+        "           config=EpisodeConfig(obs_hz=5.0, control_hz=15.0, act_timeout_s=1.0), progress=False)\n"
+    )
+    proc = subprocess.Popen([sys.executable, "-c", script], start_new_session=True)
+    try:
+        time.sleep(8.0)  # the worker boots and starts its trial (about 3 s), which lasts far longer
+        assert proc.poll() is None, "the run ended before it could be killed"
+        os.kill(proc.pid, signal.SIGKILL)
+        proc.wait(timeout=10)
+        assert _group_ends_within(proc.pid, 6.0), "the killed run's worker kept running"
+    finally:
+        try:
+            os.killpg(proc.pid, signal.SIGKILL)
+        except ProcessLookupError:
+            pass
+
+
 def test_sigkill_mid_run_then_the_same_run_resumes(world, tmp_path):
     db = tmp_path / "r.sqlite"
     trials = 4
@@ -122,7 +159,7 @@ def test_sigkill_mid_run_then_the_same_run_resumes(world, tmp_path):
         proc.wait(timeout=10)
     finally:
         try:
-            os.killpg(proc.pid, signal.SIGKILL)  # the orphaned worker of the killed run
+            os.killpg(proc.pid, signal.SIGKILL)  # the killed run's worker, if still there
         except ProcessLookupError:
             pass
     kept = _count(db)

@@ -56,7 +56,8 @@ class RiderConfig:
     fail_penalty: float = 3.0  # reward at a predicted failure (addition: the paper ends the episode)
     waypoint_radius: float = 2.0  # metres; imagined progress stops counting inside it
     goal_feature_range: float = 20.0  # metres; waypoint distance is divided by this and clipped
-    reverse_fraction: float = 0.25  # v ranges over [-fraction * max_speed, max_speed]
+    reverse_fraction: float = 0.0  # v ranges over [-fraction * max_speed, max_speed]; 0: forward only,
+    # since the camera looks forward: at 0.25 the 60-min actor learned to reverse, driving blind
     # --- optimisation (Adam) ---
     model_lr: float = 6e-4
     actor_lr: float = 2e-4
@@ -102,14 +103,10 @@ BUDGETS: dict[str, Budget] = {
     "quick": Budget(name="quick", rounds=2, max_minutes=1.5, episodes_per_round=1, episode_seconds=6.0,
                     seed_rounds=1, model_updates=8, behavior_updates=6, imagination_starts=64,
                     replay_steps=2_000, route_length=25.0, batch_windows=4),
-    "full": Budget(name="full", rounds=400, max_minutes=50.0, episodes_per_round=4, episode_seconds=25.0,
+    # 75 min: the shipped run shares the 2 cores with the sb3-ppo training (the issue allows 2 h).
+    "full": Budget(name="full", rounds=400, max_minutes=75.0, episodes_per_round=4, episode_seconds=25.0,
                    seed_rounds=3, model_updates=100, behavior_updates=60, imagination_starts=256,
                    replay_steps=40_000, route_length=60.0, batch_windows=10),
-    # The full run resumed for ~22 more minutes (used once the simulator's obstacle-collision fix
-    # landed, on a checkpoint trained before it): same settings, a later wall-clock bound.
-    "extend": Budget(name="extend", rounds=400, max_minutes=72.0, episodes_per_round=4, episode_seconds=25.0,
-                     seed_rounds=0, model_updates=100, behavior_updates=60, imagination_starts=256,
-                     replay_steps=40_000, route_length=60.0, batch_windows=10),
 }
 
 

@@ -199,11 +199,12 @@ def train(world: str | World = "urban", section: str = "train", budget: str = "f
             train_progress = max(round_index / plan.rounds, elapsed / (plan.max_minutes * 60.0))
             weights = curriculum_weights(train_progress)
             # (0) collection: seed controllers first (noisy expert and noisy waypoint steering,
-            # alternately); afterwards mostly the actor, with one seed episode in four so the
-            # model keeps seeing varied commands and obstacle passes.
+            # alternately); afterwards the actor and a seed controller in turn, so the model keeps
+            # seeing the route driven and obstacles passed (one in four left the 60-min run's
+            # model with 18k frames of mostly a stalled actor).
             records = []
             for e in range(plan.episodes_per_round):
-                use_seed = round_index < plan.seed_rounds or e % 4 == 3
+                use_seed = round_index < plan.seed_rounds or e % 2 == 1
                 seed_policy = seed_policies[(round_index * plan.episodes_per_round + e) % 2]
                 policy = seed_policy if use_seed else actor_policy
                 rec = collector.collect(policy, max_frames, weights)

@@ -291,3 +291,18 @@ def test_world_map_draws_terrain_obstacles_and_route(tmp_path: Path) -> None:
     out = save_world_map(world, tmp_path / "maps" / "marsh.png", dpi=50)
     assert out.exists() and out.stat().st_size > 5000
     assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_a_cut_route_never_ends_inside_an_obstacle():
+    from rider_bench.worlds.testing import flat_world
+    from rider_bench.worlds.world import GOAL_CLEARANCE_M, Obstacle
+
+    car = Obstacle("car", "box", x=10.0, y=0.0, yaw=0.0, size=(4.0, 2.0, 1.5), color=(0.5, 0.5, 0.5))
+    world = flat_world(route_length=30.0, obstacles=[car])
+    free = world.truncated(5.0)
+    assert np.allclose(free.route[-1], (5.0, 0.0))  # a clear cut stays where it was asked
+    moved = world.truncated(10.0)  # would end at the car's centre
+    goal = moved.route[-1]
+    assert np.hypot(goal[0] - car.x, goal[1] - car.y) >= car.footprint_radius + GOAL_CLEARANCE_M
+    assert 10.0 < goal[0] <= 10.0 + car.footprint_radius + GOAL_CLEARANCE_M + 0.5  # the next clear point
+    assert world.truncated(100.0) is world

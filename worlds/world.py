@@ -89,14 +89,32 @@ class World:
         return self.terrain[iy, ix]
 
     def truncated(self, route_length: float) -> World:
-        """The same world with the route cut after `route_length` metres (for quick runs)."""
+        """The same world with the route cut after `route_length` metres (for quick runs).
+
+        The route is the coarse map's, so it may cross small obstacles; a cut that lands in or
+        next to one (urban at 60 m ended inside a car) moves on along the route, in steps of
+        `CUT_STEP_M`, to the first point `GOAL_CLEARANCE_M` clear of every obstacle.
+        """
         from dataclasses import replace
 
         seg = np.linalg.norm(np.diff(self.route, axis=0), axis=1)
         cum = np.concatenate([[0.0], np.cumsum(seg)])
-        if route_length >= cum[-1]:
-            return self
-        k = int(np.searchsorted(cum, route_length))  # first waypoint past the cut
-        frac = (route_length - cum[k - 1]) / max(seg[k - 1], 1e-9)
-        end = self.route[k - 1] + frac * (self.route[k] - self.route[k - 1])
-        return replace(self, route=np.vstack([self.route[:k], end[None]]))
+        for length in np.arange(route_length, cum[-1], CUT_STEP_M):
+            k = int(np.searchsorted(cum, length))  # first waypoint past the cut
+            frac = (length - cum[k - 1]) / max(seg[k - 1], 1e-9)
+            end = self.route[k - 1] + frac * (self.route[k] - self.route[k - 1])
+            if self.clear_of_obstacles(end, GOAL_CLEARANCE_M):
+                return replace(self, route=np.vstack([self.route[:k], end[None]]))
+        return self
+
+    def clear_of_obstacles(self, point: np.ndarray, margin: float) -> bool:
+        """Whether `point` (x, y) is at least `margin` outside every obstacle's footprint circle."""
+        if not self.obstacles:
+            return True
+        centres = np.array([(ob.x, ob.y) for ob in self.obstacles])
+        radii = np.array([ob.footprint_radius for ob in self.obstacles])
+        return bool(np.all(np.linalg.norm(centres - np.asarray(point)[None, :2], axis=1) >= radii + margin))
+
+
+CUT_STEP_M = 0.5
+GOAL_CLEARANCE_M = 1.0  # about the robot's half-width: the goal must be reachable, not touched

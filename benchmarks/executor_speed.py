@@ -1,11 +1,17 @@
 """Wall time of the same run on each executor and worker count, and whether the results agree.
 
-Run: .venv/bin/python benchmarks/executor_speed.py [--world marsh] [--planners pursuit] [--trials 5]
-         [--route-length 30] [--workers 1,2] [--ray] [--json OUT]
+Run: .venv/bin/python benchmarks/executor_speed.py [--worlds marsh] [--planners pursuit] [--trials 5]
+         [--route-length 30 | --route-length 0 (the whole eval route)] [--workers 1,2] [--ray]
+         [--act-timeout 10] [--json OUT]
 
-Every setting runs the same trials (same keys and seeds) into its own fresh store; the script
-prints wall time, speed-up over the first setting, and whether (reason, DT, TT) of every trial
-equal those of the first setting.
+Every setting runs the same trials (same keys and seeds; every world, then the next) into its
+own fresh store; the script prints wall time, speed-up over the first setting, and whether
+(reason, DT, TT) of every trial equal those of the first setting.
+
+The paper protocol's speed-up (`make tables`: every planner, both worlds, whole routes):
+  benchmarks/executor_speed.py --worlds urban,marsh --route-length 0 --act-timeout 10 \
+      --planners mppi-s,mppi-g,tral,ecgm,rider,sb3-ppo,pursuit --trials 1 \
+      --json results/benchmarks/protocol_speed.json
 """
 
 from __future__ import annotations
@@ -23,26 +29,32 @@ from rich.console import Console  # noqa: E402
 from rich.table import Table  # noqa: E402
 
 from rider_bench.runner import run_trials  # noqa: E402
+from rider_bench.trial import EpisodeConfig  # noqa: E402
 from rider_bench.worlds.generate import load_world  # noqa: E402
 
 
-def outcomes(summary) -> dict:
-    return {(k.planner, k.trial_index): (r.reason, round(r.distance, 6), round(r.time, 6))
-            for k, r in summary.results}
+def outcomes(results) -> dict:
+    return {(world, k.planner, k.trial_index): (r.reason, round(r.distance, 6), round(r.time, 6))
+            for (world, k), r in results}
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--world", default="marsh")
+    parser.add_argument("--worlds", "--world", default="marsh", help="comma-separated")
     parser.add_argument("--planners", default="pursuit")
     parser.add_argument("--trials", type=int, default=5)
-    parser.add_argument("--route-length", type=float, default=30.0)
+    parser.add_argument("--route-length", type=float, default=30.0, help="metres; 0 = the whole route")
+    parser.add_argument("--act-timeout", type=float, default=EpisodeConfig().act_timeout_s)
     parser.add_argument("--workers", default="1,2")
     parser.add_argument("--ray", action="store_true", help="also run on a local Ray instance (2 CPUs)")
     parser.add_argument("--json", type=Path, default=None)
     args = parser.parse_args()
     planners = [p for p in args.planners.split(",") if p]
-    load_world(args.world, "eval")  # generate once, outside the timings
+    worlds = [w for w in args.worlds.split(",") if w]
+    for world in worlds:
+        load_world(world, "eval")  # generate once, outside the timings
+    route_length = args.route_length or None
+    config = EpisodeConfig(act_timeout_s=args.act_timeout)
     settings = [("local", int(w)) for w in args.workers.split(",")] + ([("ray", 2)] if args.ray else [])
     rows = []
     baseline = None
@@ -50,21 +62,28 @@ def main() -> None:
         for executor, workers in settings:
             db = Path(folder) / f"{executor}-{workers}.sqlite"
             t0 = time.perf_counter()
-            summary = run_trials(args.world, planners, trials=args.trials, workers=workers, db=db,
-                                 route_length=args.route_length, executor=executor, progress=False)
+            results, ran = [], 0
+            for world in worlds:
+                summary = run_trials(world, planners, trials=args.trials, workers=workers, db=db,
+                                     config=config, route_length=route_length, executor=executor,
+                                     progress=False)
+                results += [((world, k), r) for k, r in summary.results]
+                ran += summary.ran
             wall = time.perf_counter() - t0
-            got = outcomes(summary)
+            got = outcomes(results)
             baseline = baseline or (got, wall)
             rows.append({
-                "executor": executor, "workers": workers, "trials": summary.ran, "wall_s": round(wall, 2),
+                "executor": executor, "workers": workers, "trials": ran, "wall_s": round(wall, 2),
                 "speedup": round(baseline[1] / wall, 2), "agrees_with_first": got == baseline[0],
-                "reasons": sorted(r.reason for _, r in summary.results),
-                "sum_trial_wall_s": round(sum(r.wall_time for _, r in summary.results), 2),
-                "per_trial": [[k.planner, k.trial_index, k.checkpoint_sha, r.reason, r.distance, r.time]
-                              for k, r in sorted(summary.results, key=lambda kr: (kr[0].planner,
-                                                                                   kr[0].trial_index))],
+                "reasons": sorted(r.reason for _, r in results),
+                "sum_trial_wall_s": round(sum(r.wall_time for _, r in results), 2),
+                "per_trial": [[world, k.planner, k.trial_index, k.checkpoint_sha, r.reason, r.distance,
+                               r.time, r.wall_time]
+                              for (world, k), r in sorted(results, key=lambda kr: (kr[0][0], kr[0][1].planner,
+                                                                                   kr[0][1].trial_index))],
             })
-    title = f"{args.world} eval, first {args.route_length:g} m, {', '.join(planners)} x {args.trials}"
+    route = "whole route" if route_length is None else f"first {route_length:g} m"
+    title = f"{', '.join(worlds)} eval, {route}, {', '.join(planners)} x {args.trials}"
     table = Table(title=title)
     shown = [c for c in rows[0] if c not in ("reasons", "per_trial")]
     for column in shown:

@@ -185,10 +185,14 @@ def obs_rate_command(
     force: bool = typer.Option(False, "--force", help="Rerun trials already stored."),
     executor: str = typer.Option("local", "--executor", help="local or ray."),
     ray_address: str | None = typer.Option(None, "--ray-address", help="Address of an existing Ray cluster."),
+    act_timeout: float = typer.Option(2.0, "--act-timeout", min=1e-3,
+                                      help="Wall-clock limit of one act() call (s); as `run`, so the "
+                                      "15 Hz rows of a protocol run are reused."),
 ) -> None:
     """Every planner at obs 15 / control 15 Hz and at obs 8 / control 45 Hz (the paper's rate claim)."""
     from rider_bench.study import run_obs_rate_study
     from rider_bench.tables import print_rich
+    from rider_bench.trial import EpisodeConfig
 
     chosen = [p.strip() for p in planners.split(",") if p.strip()] if planners else None
     if planners is not None and not chosen:
@@ -196,7 +200,8 @@ def obs_rate_command(
     study = run_obs_rate_study(world, chosen, trials=trials, seed=seed, section=section,
                                route_length=route_length, workers=workers,
                                db=db if db is not None else _default_db(), out=out, figures=figures,
-                               force=force, executor=executor, ray_address=ray_address, progress=True)
+                               force=force, executor=executor, ray_address=ray_address, progress=True,
+                               base_config=EpisodeConfig(act_timeout_s=act_timeout))
     print_rich(study.table, _console())
     typer.echo(f"wrote {', '.join(str(p) for p in study.files)}")
 

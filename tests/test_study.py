@@ -1,4 +1,4 @@
-"""The observation-rate study's table from hand-built trials (the runner is not involved)."""
+"""The observation-rate study: its table from hand-built trials, and one short real study run."""
 
 import pytest
 from trial_rows import trial_row, trials_frame
@@ -47,3 +47,23 @@ def test_csv_numbers(tmp_path):
     numbers = table.numbers.set_index(["planner", "control_hz"])
     assert numbers.loc[("rider", 45.0), "fr"] == pytest.approx(1 / 3)
     assert numbers.loc[("mppi-s", 15.0), "realtime_hz"] == pytest.approx(12.5)
+
+
+def test_the_study_reuses_a_protocol_run_with_the_same_act_timeout(tmp_path):
+    """`study obs-rate --act-timeout 10` after `run --act-timeout 10` runs only the 8/45 Hz trials."""
+    from rider_bench.runner import run_trials
+    from rider_bench.store import Store
+    from rider_bench.study import run_obs_rate_study
+    from rider_bench.trial import EpisodeConfig
+    from rider_bench.worlds.testing import flat_world
+
+    world, db, config = flat_world(route_length=6.0), tmp_path / "s.sqlite", EpisodeConfig(act_timeout_s=10.0)
+    run_trials(world, ["pursuit"], trials=1, config=config, db=db, executor="inline", progress=False)
+    study = run_obs_rate_study(world, ["pursuit"], trials=1, db=db, out=tmp_path, figures=None,
+                               executor="inline", progress=False, base_config=config)
+    with Store(db) as store:
+        stored = store.trials()
+    settings = sorted(zip(stored.obs_hz, stored.control_hz, strict=True))
+    assert settings == [(8.0, 45.0), (15.0, 15.0)]  # one trial each
+    assert list(study.summary["n"]) == [1, 1]
+    assert (tmp_path / "obs_rate_flat.md").is_file()

@@ -54,6 +54,10 @@ class RiderConfig:
     critic_hidden: int = 128
     critic_ema: float = 0.02  # target critic update rate
     fail_penalty: float = 3.0  # reward at a predicted failure (addition: the paper ends the episode)
+    # r_goal counted in metres per second of progress (d^{t-1} - d^t times model_hz). The paper
+    # gives no step length; per 7.5 Hz step, full speed earned 0.4 m x lambda_1 = 0.04 against up
+    # to 0.7 for alignment and -1/d per obstacle within d_min, and the 60-min actor stood still.
+    goal_reward_per_second: bool = True
     waypoint_radius: float = 2.0  # metres; imagined progress stops counting inside it
     goal_feature_range: float = 20.0  # metres; waypoint distance is divided by this and clipped
     reverse_fraction: float = 0.0  # v ranges over [-fraction * max_speed, max_speed]; 0: forward only,

@@ -44,11 +44,12 @@ class Rollout:
 def step_reward(waypoint: torch.Tensor, next_waypoint: torch.Tensor, next_heads: HeadOutputs,
                 weights: tuple[float, float, float], cfg: RiderConfig) -> tuple[torch.Tensor, dict]:
     """Eq. (2) on imagined quantities. r_goal = d^{t-1} - d^t to the waypoint (floored at the
-    switching radius, past which the real route moves on), r_align = max(-1, -|theta|) with
-    theta the waypoint's bearing, r_obs from the obstacle head."""
+    switching radius, past which the real route moves on; per second with
+    `cfg.goal_reward_per_second`), r_align = max(-1, -|theta|) with theta the waypoint's bearing,
+    r_obs from the obstacle head."""
     d0 = waypoint.norm(dim=-1).clamp_min(cfg.waypoint_radius)
     d1 = next_waypoint.norm(dim=-1).clamp_min(cfg.waypoint_radius)
-    r_goal = d0 - d1
+    r_goal = (d0 - d1) * (cfg.model_hz if cfg.goal_reward_per_second else 1.0)
     theta = torch.atan2(next_waypoint[..., 1], next_waypoint[..., 0]).abs()
     r_align = torch.clamp(-theta, min=-1.0)
     r_obs = next_heads.obstacle

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 import torch
@@ -14,6 +16,7 @@ from rider_bench.methods.rider.losses import SequenceBatch, kl_warmup_scale, wor
 from rider_bench.methods.rider.rehearsal import (
     ReturnScale,
     actor_critic_losses,
+    dynamics_actor_critic_losses,
     imagine,
     lambda_returns,
 )
@@ -161,8 +164,9 @@ class ToyUnicycle:
                            continuation_logit=torch.full(n, 20.0), speed=torch.zeros(n))
 
 
-def test_imagined_returns_rise_with_actor_critic_on_toy_model():
-    cfg = SMALL
+@pytest.mark.parametrize("estimator", ["reinforce", "dynamics"])
+def test_imagined_returns_rise_with_actor_critic_on_toy_model(estimator):
+    cfg = replace(SMALL, actor_gradient=estimator)
     torch.manual_seed(0)
     actor, critic, target = Actor(cfg), Critic(cfg), Critic(cfg)
     target.load_state_dict(critic.state_dict())
@@ -176,8 +180,13 @@ def test_imagined_returns_rise_with_actor_critic_on_toy_model():
         angle = rng.uniform(-np.pi, np.pi, size=128)
         dist = rng.uniform(5, 15, size=128)
         wp = torch.tensor(np.stack([dist * np.cos(angle), dist * np.sin(angle)], 1), dtype=torch.float32)
-        rollout = imagine(model, actor, torch.zeros(128, cfg.latent_dim), wp, weights, cfg, gen)
-        losses = actor_critic_losses(rollout, actor, critic, target, scale, cfg)
+        differentiable = estimator == "dynamics"
+        rollout = imagine(model, actor, torch.zeros(128, cfg.latent_dim), wp, weights, cfg, gen,
+                          differentiable=differentiable)
+        if differentiable:
+            losses = dynamics_actor_critic_losses(rollout, critic, target.requires_grad_(False), scale, cfg)
+        else:
+            losses = actor_critic_losses(rollout, actor, critic, target, scale, cfg)
         opt_a.zero_grad()
         losses["actor"].backward()
         opt_a.step()

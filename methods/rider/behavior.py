@@ -36,6 +36,14 @@ class Actor(nn.Module):
             mean, log_std = self(z, goal)
             return mean + log_std.exp() * torch.randn(mean.shape, generator=generator)
 
+    def rsample(self, z: torch.Tensor, goal: torch.Tensor,
+                generator: torch.Generator | None) -> tuple[torch.Tensor, torch.Tensor]:
+        """-> (pre-tanh action sample, entropy of the pre-tanh Gaussian), both with gradient
+        (reparameterised: the return's gradient reaches the actor through the action)."""
+        mean, log_std = self(z, goal)
+        pre = mean + log_std.exp() * torch.randn(mean.shape, generator=generator)
+        return pre, (log_std + 0.5 * math.log(2 * math.pi * math.e)).sum(-1)
+
     def log_prob_entropy(self, z: torch.Tensor, goal: torch.Tensor,
                          pre: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """log p(tanh(pre)) and the pre-tanh Gaussian's entropy, both with gradient."""

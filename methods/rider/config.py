@@ -50,6 +50,12 @@ class RiderConfig:
     gamma: float = 0.97
     lam: float = 0.95  # lambda-return mixing
     actor_entropy: float = 3e-3  # weight of the action-entropy bonus
+    # How the actor's gradient is estimated. "reinforce" is eq. (3) as written: score function
+    # ln p(a) times the advantage over the critic. "dynamics" backpropagates the lambda-return
+    # through D_v, the heads and the reparameterised action (DreamerV1's estimator for continuous
+    # actions); measured on the 28-min checkpoint of the REINFORCE run, its actor scored -0.47 in
+    # its own model where a constant full-speed command scored +5.3.
+    actor_gradient: str = "dynamics"
     actor_hidden: int = 128
     critic_hidden: int = 128
     critic_ema: float = 0.02  # target critic update rate
@@ -107,8 +113,7 @@ BUDGETS: dict[str, Budget] = {
     "quick": Budget(name="quick", rounds=2, max_minutes=1.5, episodes_per_round=1, episode_seconds=6.0,
                     seed_rounds=1, model_updates=8, behavior_updates=6, imagination_starts=64,
                     replay_steps=2_000, route_length=25.0, batch_windows=4),
-    # 75 min: the shipped run shares the 2 cores with the sb3-ppo training (the issue allows 2 h).
-    "full": Budget(name="full", rounds=400, max_minutes=75.0, episodes_per_round=4, episode_seconds=25.0,
+    "full": Budget(name="full", rounds=400, max_minutes=50.0, episodes_per_round=4, episode_seconds=25.0,
                    seed_rounds=3, model_updates=100, behavior_updates=60, imagination_starts=256,
                    replay_steps=40_000, route_length=60.0, batch_windows=10),
 }

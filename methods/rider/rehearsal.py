@@ -1,8 +1,11 @@
 """Emulated rehearsals (section III-B): imagined rollouts of horizon H inside the latent space,
 rewarded by eq. (2) computed from the heads, and the actor-critic losses of eq. (3).
 
-The world model is frozen here (step 2 of the paper's two-step optimisation): rollouts run
-without gradient, and only the actor's log-probabilities and the critic carry gradients.
+The world model is frozen here (step 2 of the paper's two-step optimisation): only the actor's
+and the critic's optimisers step. With `actor_gradient = "reinforce"` (eq. (3) as written)
+rollouts run without gradient and the actor learns from its log-probabilities; with "dynamics"
+the rollout keeps the graph and the actor follows the lambda-return's gradient through the
+frozen model.
 """
 
 from __future__ import annotations
@@ -39,6 +42,7 @@ class Rollout:
     reward: torch.Tensor  # (H, N) eq. (2) reward of each step (plus the failure penalty)
     continuation: torch.Tensor  # (H, N) probability that the state after step t is not a failure
     terms: dict[str, torch.Tensor]  # (H, N) each reward term, for logging
+    entropy: torch.Tensor | None = None  # (H, N) action entropy, with gradient (differentiable rollouts)
 
 
 def step_reward(waypoint: torch.Tensor, next_waypoint: torch.Tensor, next_heads: HeadOutputs,
@@ -61,16 +65,28 @@ def step_reward(waypoint: torch.Tensor, next_waypoint: torch.Tensor, next_heads:
     return reward, {"r_goal": r_goal, "r_align": r_align, "r_obs": r_obs, "continuation": cont}
 
 
-@torch.no_grad()
 def imagine(model: ImaginationModel, actor: Actor, z0: torch.Tensor, waypoint0: torch.Tensor,
             weights: tuple[float, float, float], cfg: RiderConfig,
-            generator: torch.Generator | None) -> Rollout:
-    """Roll H steps from encoded start states z0 (N, q) with robot-frame waypoints (N, 2)."""
+            generator: torch.Generator | None, differentiable: bool = False) -> Rollout:
+    """Roll H steps from encoded start states z0 (N, q) with robot-frame waypoints (N, 2).
+    `differentiable` keeps the graph from the actor's reparameterised actions to every reward."""
+    with torch.set_grad_enabled(differentiable):
+        return _imagine(model, actor, z0, waypoint0, weights, cfg, generator, differentiable)
+
+
+def _imagine(model: ImaginationModel, actor: Actor, z0: torch.Tensor, waypoint0: torch.Tensor,
+             weights: tuple[float, float, float], cfg: RiderConfig, generator: torch.Generator | None,
+             differentiable: bool) -> Rollout:
     z, wp = z0, waypoint0
     zs, goals, pres, rewards, conts = [z], [goal_features(wp, cfg.goal_feature_range)], [], [], []
+    entropies: list[torch.Tensor] = []
     terms: dict[str, list[torch.Tensor]] = {}
     for _ in range(cfg.horizon):
-        pre = actor.sample(z, goals[-1], generator)
+        if differentiable:
+            pre, entropy = actor.rsample(z, goals[-1], generator)
+            entropies.append(entropy)
+        else:
+            pre = actor.sample(z, goals[-1], generator)
         action = torch.tanh(pre)
         next_wp = move_waypoint(wp, model.displacement(z, action))
         z_next = model.step(z, action, generator)
@@ -85,7 +101,8 @@ def imagine(model: ImaginationModel, actor: Actor, z0: torch.Tensor, waypoint0: 
         goals.append(goal_features(wp, cfg.goal_feature_range))
     return Rollout(z=torch.stack(zs), goal=torch.stack(goals), pre_action=torch.stack(pres),
                    reward=torch.stack(rewards), continuation=torch.stack(conts),
-                   terms={k: torch.stack(v) for k, v in terms.items()})
+                   terms={k: torch.stack(v) for k, v in terms.items()},
+                   entropy=torch.stack(entropies) if entropies else None)
 
 
 def lambda_returns(reward: torch.Tensor, value: torch.Tensor, continuation: torch.Tensor, gamma: float,
@@ -139,4 +156,30 @@ def actor_critic_losses(rollout: Rollout, actor: Actor, critic: Critic, target_c
         "action_entropy": entropy_bonus.detach(),
         "critic_value": value.detach().mean(), "imagined_return": rollout.reward.sum(0).mean(),
         "lambda_return": returns.mean(),
+    }
+
+
+def dynamics_actor_critic_losses(rollout: Rollout, critic: Critic, target_critic: Critic,
+                                 scale: ReturnScale, cfg: RiderConfig) -> dict[str, torch.Tensor]:
+    """The "dynamics" estimator: the actor maximises the discounted lambda-return of a
+    differentiable rollout (bootstrapped by the target critic, whose weights it does not move)
+    plus action entropy; the critic regresses on the same returns, detached."""
+    horizon = rollout.reward.shape[0]
+    target_values = target_critic(rollout.z, rollout.goal)  # gradient flows through z only
+    returns = lambda_returns(rollout.reward, target_values, rollout.continuation, cfg.gamma, cfg.lam)
+    with torch.no_grad():
+        alive = torch.cat([torch.ones_like(rollout.continuation[:1]),
+                           torch.cumprod(rollout.continuation[:-1], dim=0)], dim=0)
+        discount = alive * cfg.gamma ** torch.arange(horizon, dtype=torch.float32)[:, None]
+        spread = scale.update(returns.detach())
+    policy = -(discount * returns).mean() / spread
+    entropy_bonus = (discount * rollout.entropy).mean()
+    actor_loss = policy - cfg.actor_entropy * entropy_bonus
+    value = critic(rollout.z[:-1].detach(), rollout.goal[:-1].detach())
+    critic_loss = 0.5 * (discount * (value - returns.detach()).pow(2)).mean()
+    return {
+        "actor": actor_loss, "critic": critic_loss, "policy": policy.detach(),
+        "action_entropy": entropy_bonus.detach(),
+        "critic_value": value.detach().mean(), "imagined_return": rollout.reward.detach().sum(0).mean(),
+        "lambda_return": returns.detach().mean(),
     }

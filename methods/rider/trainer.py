@@ -31,7 +31,7 @@ from .data import Collector, NoisyExpertPolicy, NoisyWaypointPolicy, ReplayBuffe
 from .features import encoder_inputs, frame_arrays, goal_features
 from .losses import kl_warmup_scale, world_model_losses
 from .planner import DEFAULT_CHECKPOINT
-from .rehearsal import ReturnScale, actor_critic_losses, imagine
+from .rehearsal import ReturnScale, actor_critic_losses, dynamics_actor_critic_losses, imagine
 
 DEFAULT_LOG = Path("results/training/rider_log.csv")
 LOG_COLUMNS = ("episode", "episode_reward", "critic_value", "critic_loss", "kl_loss", "actor_loss",
@@ -74,7 +74,7 @@ class Learner:
         cfg = nets.cfg
         self.nets = nets
         self.generator = generator
-        self.target_critic = copy.deepcopy(nets.critic)
+        self.target_critic = copy.deepcopy(nets.critic).requires_grad_(False)  # moved by EMA only
         self.opt_model = torch.optim.Adam(nets.model.parameters(), lr=cfg.model_lr)
         self.opt_actor = torch.optim.Adam(nets.actor.parameters(), lr=cfg.actor_lr)
         self.opt_critic = torch.optim.Adam(nets.critic.parameters(), lr=cfg.critic_lr)
@@ -102,6 +102,15 @@ class Learner:
     def fit_behavior(self, buffer: ReplayBuffer, plan: Budget, weights: tuple[float, float, float],
                      rng: np.random.Generator) -> list[dict]:
         """Step 2, world model frozen: actor and critic on imagined rollouts from encoded frames."""
+        nets = self.nets
+        nets.model.requires_grad_(False)  # frozen: a differentiable rollout's gradient stops at z
+        try:
+            return self._behavior_updates(buffer, plan, weights, rng)
+        finally:
+            nets.model.requires_grad_(True)
+
+    def _behavior_updates(self, buffer: ReplayBuffer, plan: Budget, weights: tuple[float, float, float],
+                          rng: np.random.Generator) -> list[dict]:
         nets, cfg = self.nets, self.nets.cfg
         rows = []
         windows = max(1, plan.imagination_starts // cfg.window)
@@ -111,10 +120,15 @@ class Learner:
                 image, grid, state = encoder_inputs(batch.rgb, batch.depth, batch.elevation, batch.known,
                                                     batch.state, cfg.depth_range, cfg.elevation_scale)
                 z0 = nets.model.encode(image, grid, state).sample(self.generator)
+            differentiable = cfg.actor_gradient == "dynamics"
             rollout = imagine(nets.model, nets.actor, z0, batch.waypoint.reshape(-1, 2), weights, cfg,
-                              self.generator)
-            losses = actor_critic_losses(rollout, nets.actor, nets.critic, self.target_critic, self.scale,
-                                         cfg)
+                              self.generator, differentiable=differentiable)
+            if differentiable:
+                losses = dynamics_actor_critic_losses(rollout, nets.critic, self.target_critic, self.scale,
+                                                      cfg)
+            else:
+                losses = actor_critic_losses(rollout, nets.actor, nets.critic, self.target_critic, self.scale,
+                                             cfg)
             self.opt_actor.zero_grad()
             losses["actor"].backward()
             torch.nn.utils.clip_grad_norm_(nets.actor.parameters(), cfg.grad_clip)

@@ -42,6 +42,14 @@ class SamplerSettings:
     # clipping at a limit does not drag the weighted mean of samples at full speed below it
 
 
+# The plan's time step. T = 30 steps stays 2 s of look-ahead whatever the control rate; above
+# 15 Hz the planner replans once per plan step and holds that command in between. (With the
+# step tied to the control period, 45 Hz shrank the horizon to 0.67 s, and in the obs-rate
+# study MPPI-S and MPPI-G failed every urban trial at 8/45 Hz, stuck or colliding.) At 15 Hz and
+# below it replans every call, exactly as before this constant existed.
+PLAN_PERIOD_S = 1.0 / 15.0
+
+
 def _as_tensor(values: np.ndarray) -> torch.Tensor:
     return torch.as_tensor(np.asarray(values, dtype=np.float32))
 
@@ -97,8 +105,10 @@ class MPPIPlanner:
     def reset(self, task: Task, seed: int) -> None:
         self._task = task
         s = self.sampler
-        self.model = SkidSteerModel(dt=task.control_dt, max_speed=task.max_speed, min_speed=s.min_speed,
-                                    max_omega=task.max_omega)
+        self._ticks_per_plan = max(1, round(PLAN_PERIOD_S / task.control_dt))
+        self._tick = 0
+        self.model = SkidSteerModel(dt=self._ticks_per_plan * task.control_dt, max_speed=task.max_speed,
+                                    min_speed=s.min_speed, max_omega=task.max_omega)
         self.cost = TrajectoryCost(weights=self.weights, model=self.model)
         generator = torch.Generator().manual_seed(int(seed))
         self._zero_cost = torch.zeros(s.num_samples)
@@ -138,10 +148,12 @@ class MPPIPlanner:
             # One more refinement now that the plan can see the map; no shift: no time passes.
             self._mppi.command(self._state[3:], shift_nominal_trajectory=False)
             self._first_frame = False
-        control = self.model.command_for(self._mppi.command(self._state[3:]), self._state)
-        # The command executes for one control period: the next tick starts where the model says.
-        self._state = self.model.predict(self._state, control)
-        return Action(v=float(control[0]), omega=float(control[1]))
+        if self._tick % self._ticks_per_plan == 0:
+            self._control = self.model.command_for(self._mppi.command(self._state[3:]), self._state)
+            # The command executes for one plan step: the next replan starts where the model says.
+            self._state = self.model.predict(self._state, self._control)
+        self._tick += 1
+        return Action(v=float(self._control[0]), omega=float(self._control[1]))
 
     # ---- internals --------------------------------------------------------------------------
     def _start_frame(self, obs: Observation) -> None:

@@ -183,6 +183,22 @@ def test_act_none_propagates_the_model_in_the_frame_of_the_last_observation():
     assert planner._state[0].item() < 0.3
 
 
+def test_the_look_ahead_stays_two_seconds_at_45_hz_and_commands_hold_between_replans():
+    from dataclasses import replace
+
+    known = np.ones(ELEVATION_SHAPE, dtype=bool)
+    flat = np.zeros(ELEVATION_SHAPE, dtype=np.float32)
+    for control_hz, ticks in ((15.0, 1), (45.0, 3)):
+        planner = MPPIG()
+        planner.reset(replace(straight_task(), control_hz=control_hz, obs_hz=8.0), 0)
+        assert planner.model.dt * planner.sampler.horizon == pytest.approx(2.0)
+        actions = [planner.act(observation(flat, known, v=2.0))] + [planner.act(None) for _ in range(5)]
+        replans = [i for i in range(1, 6) if actions[i] != actions[i - 1]]
+        assert all(i % ticks == 0 for i in replans) and len(replans) >= 1
+        if ticks > 1:
+            assert actions[0] == actions[1] == actions[2]  # one command per plan step
+
+
 def test_wall_ahead_neither_plan_runs_into_it_and_mppi_s_plans_slower():
     elevation, known = wall_grid(x=3.0, half_width=2.0)  # wall face 3.0 m ahead, 4 m wide
     frame = observation(elevation, known, v=1.0)

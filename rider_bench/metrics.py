@@ -45,17 +45,22 @@ def is_failure(df: pd.DataFrame) -> pd.Series:
 
 
 def realtime_hz(df: pd.DataFrame) -> pd.Series:
-    """Per trial, the control rate this CPU could sustain: 1 / the mean wall cost of one act().
+    """Per trial, the highest control rate at which 95 % of act() calls of each kind (with a
+    frame, without one) would finish within one control period: 1000 / the larger p95 in ms.
 
-    The cost mixes act(obs) and act(None) calls in the proportion the trial saw them,
-    each at its median; where a trial had no act(None) calls only act(obs) counts.
+    A control loop cannot bank time: one slow call misses its period however cheap the others
+    are. (A mean of the two medians hid the replans of a planner that replans on every third
+    call, MPPI at 45 Hz.) Where a trial had no act(None) calls only act(obs) counts; rows
+    stored without p95s fall back to the medians.
     """
-    n_acts = df["n_acts"].astype(float).clip(lower=1.0)
-    frame_share = (df["n_frames"].astype(float) / n_acts).clip(0.0, 1.0)
-    frame_ms = df["act_ms_frame_p50"].astype(float)
-    none_ms = df["act_ms_none_p50"].astype(float).fillna(frame_ms)
-    mean_ms = frame_share * frame_ms + (1.0 - frame_share) * none_ms
-    return 1000.0 / mean_ms.where(mean_ms > 0)
+    frame_ms = _column(df, "act_ms_frame_p95").fillna(_column(df, "act_ms_frame_p50"))
+    none_ms = _column(df, "act_ms_none_p95").fillna(_column(df, "act_ms_none_p50"))
+    worst_ms = pd.concat([frame_ms, none_ms], axis=1).max(axis=1, skipna=True)
+    return 1000.0 / worst_ms.where(worst_ms > 0)
+
+
+def _column(df: pd.DataFrame, name: str) -> pd.Series:
+    return df[name].astype(float) if name in df.columns else pd.Series(np.nan, index=df.index)
 
 
 def _summarize_group(group: pd.DataFrame) -> dict[str, float | int | bool]:

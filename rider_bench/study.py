@@ -106,8 +106,9 @@ def build_obs_rate_table(
         "DT and TT: mean (±sample std) over successful runs; '-' where none succeeded; † one run.",
         "control Hz (sim): act() calls per simulated second. act ms: median wall time of act() with a "
         "frame / without one.",
-        "real-time Hz: 1 / mean act() cost (frame and no-frame calls in the trial's proportion); "
-        "keeps up: real-time Hz >= the setting's control rate on this CPU.",
+        "real-time Hz: 1000 / the larger p95 (ms) of act() with and without a frame: the fastest control "
+        "rate at which 19 of 20 calls of each kind finish within a period; keeps up: real-time Hz >= the "
+        "setting's control rate on this CPU.",
         *dict.fromkeys(notes),
     ]
     title = f"Observation-rate study: {world} ({section})"

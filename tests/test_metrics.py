@@ -60,10 +60,16 @@ def test_group_keys_can_include_the_rates():
     assert fast["failures"] == 1 and fast["achieved_control_hz"] == pytest.approx(45.0)
 
 
-def test_realtime_rate_mixes_frame_and_no_frame_costs():
-    # 8 frames per 45 acts: mean cost 8/45 * 10 ms + 37/45 * 1 ms = 2.6 ms -> 384.6 Hz.
-    row = trial_row("rider", time=10.0, obs_hz=8, control_hz=45, act_ms_frame_p50=10.0, act_ms_none_p50=1.0)
-    assert realtime_hz(trials_frame([row])).iloc[0] == pytest.approx(1000 / 2.6)
+def test_realtime_rate_is_bounded_by_the_slowest_kind_of_call():
+    # Frames p95 10 ms, no-frame calls p95 1 ms: 19 in 20 calls of each kind fit a 10 ms period.
+    row = trial_row("rider", time=10.0, obs_hz=8, control_hz=45, act_ms_frame_p50=6.0, act_ms_none_p50=0.5,
+                    act_ms_frame_p95=10.0, act_ms_none_p95=1.0)
+    assert realtime_hz(trials_frame([row])).iloc[0] == pytest.approx(100.0)
+    # A planner that replans on some no-frame calls: their p95 is the replan, and it binds.
+    replans = trial_row("mppi-g", time=10.0, obs_hz=8, control_hz=45, act_ms_frame_p50=3.0,
+                        act_ms_none_p50=0.1,
+                        act_ms_frame_p95=9.0, act_ms_none_p95=12.5)
+    assert realtime_hz(trials_frame([replans])).iloc[0] == pytest.approx(80.0)
     # Without act(None) calls only the frame cost counts.
     assert realtime_hz(trials_frame([trial_row("x", act_ms_frame_p50=5.0)])).iloc[0] == pytest.approx(200.0)
 

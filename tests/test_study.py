@@ -30,9 +30,12 @@ def test_one_row_per_planner_and_setting_in_paper_order():
 def test_real_time_rate_decides_whether_a_planner_keeps_up():
     table, _ = build_obs_rate_table(_study_trials(), "urban")
     rows = {(r[0], r[1]): dict(zip(table.columns, r, strict=True)) for r in table.rows}
-    # MPPI-S at 8/45: 8/45 * 80 ms + 37/45 * 0.5 ms = 14.63 ms -> 68 Hz >= 45: keeps up.
-    assert rows[("MPPI-S", "8 / 45")]["real-time Hz"] == "68.3"  # 1000 / 14.63 = 68.35, rounded down
-    assert rows[("MPPI-S", "8 / 45")]["keeps up"] == "yes"
+    # MPPI-S at 8/45: its 80 ms frame calls bind, however cheap the 0.5 ms others are: 12.5 Hz < 45.
+    assert rows[("MPPI-S", "8 / 45")]["real-time Hz"] == "12.5"
+    assert rows[("MPPI-S", "8 / 45")]["keeps up"] == "no"
+    # RIDER at 8/45: 10 ms frame calls -> 100 Hz >= 45: keeps up.
+    assert rows[("RIDER", "8 / 45")]["real-time Hz"] == "100"
+    assert rows[("RIDER", "8 / 45")]["keeps up"] == "yes"
     # MPPI-S at 15/15: every act has a frame, 80 ms -> 12.5 Hz < 15: does not.
     assert rows[("MPPI-S", "15 / 15")]["real-time Hz"] == "12.5"
     assert rows[("MPPI-S", "15 / 15")]["keeps up"] == "no"

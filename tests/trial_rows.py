@@ -23,6 +23,8 @@ def trial_row(
     path: list[list[float]] | None = None,
     act_ms_frame_p50: float = 4.0,
     act_ms_none_p50: float = float("nan"),
+    act_ms_frame_p95: float | None = None,  # None: as the median
+    act_ms_none_p95: float | None = None,
     n_frames: int | None = None,
 ) -> dict[str, object]:
     n_acts = int(round(time * control_hz))
@@ -35,6 +37,8 @@ def trial_row(
         "n_frames": n_frames if n_frames is not None else int(round(time * obs_hz)),
         "n_clamped": 0, "achieved_control_hz": n_acts / time if time else 0.0,
         "act_ms_frame_p50": act_ms_frame_p50, "act_ms_none_p50": act_ms_none_p50,
+        "act_ms_frame_p95": act_ms_frame_p50 if act_ms_frame_p95 is None else act_ms_frame_p95,
+        "act_ms_none_p95": act_ms_none_p50 if act_ms_none_p95 is None else act_ms_none_p95,
         "wall_time": 10.0, "error": None,
         "path": json.dumps(path if path is not None else [[0.0, 0.0], [distance, 0.0]]),
         "code_version": "test", "host": "test", "started_at": started_at,

@@ -5,7 +5,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 PIP := $(BIN)/pip install -c constraints.txt
 
-.PHONY: install test bench tables lint clean
+.PHONY: install test bench tables study lint clean
 
 install: $(STAMP)
 
@@ -32,6 +32,10 @@ tables: install
 	$(BIN)/rider-bench table --paper --format md --out results/tables
 	$(BIN)/rider-bench plot trajectories --world urban
 	$(BIN)/rider-bench plot trajectories --world marsh
+
+study: install
+	$(BIN)/rider-bench study obs-rate --world urban --planners $(PROTOCOL_PLANNERS) --workers 2 --act-timeout 10
+	$(BIN)/rider-bench study obs-rate --world marsh --planners $(PROTOCOL_PLANNERS) --workers 2 --act-timeout 10
 
 lint: install
 	$(BIN)/ruff check .

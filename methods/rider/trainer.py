@@ -197,6 +197,7 @@ def train(world: str | World = "urban", section: str = "train", budget: str = "f
     max_frames = int(plan.episode_seconds * cfg.model_hz)
     log_path.parent.mkdir(parents=True, exist_ok=True)
     episodes = int(done_before.get("episodes", 0))
+    seed_episodes = 0
     frames_seen = int(done_before.get("frames", 0))
     first_round = int(done_before.get("rounds", 0))
     learner.model_updates = int(done_before.get("model_updates", 0))
@@ -219,8 +220,11 @@ def train(world: str | World = "urban", section: str = "train", budget: str = "f
             records = []
             for e in range(plan.episodes_per_round):
                 use_seed = round_index < plan.seed_rounds or e % 2 == 1
-                seed_policy = seed_policies[(round_index * plan.episodes_per_round + e) % 2]
-                policy = seed_policy if use_seed else actor_policy
+                # Alternate over seed episodes themselves: indexing by episode slot put every
+                # later seed episode on the waypoint controller (the shipped checkpoint's run had
+                # 6 expert episodes of 164 seed episodes).
+                policy = seed_policies[seed_episodes % 2] if use_seed else actor_policy
+                seed_episodes += int(use_seed)
                 rec = collector.collect(policy, max_frames, weights)
                 buffer.add(rec)
                 records.append(rec)

@@ -243,3 +243,18 @@ def test_bad_checkpoint_is_one_line_user_error(tmp_path):
     torch.save(payload, path)
     with pytest.raises(UserError, match="does not match"):
         load_checkpoint(path)
+
+
+def test_collection_alternates_the_seed_controllers_after_the_seed_rounds():
+    from rider_bench.methods.rider.trainer import collection_policy
+
+    seeds, choices = 0, []
+    for round_index in range(6):
+        for slot in range(4):
+            choice = collection_policy(round_index, slot, seed_rounds=3, seed_episodes=seeds)
+            seeds += int(choice is not None)
+            choices.append(choice)
+    assert choices[:12] == [0, 1, 0, 1] * 3  # seed rounds: all seed episodes, alternating
+    later = choices[12:]
+    assert later[0::2] == [None] * 6  # the actor on every other slot
+    assert later[1::2] == [0, 1, 0, 1, 0, 1]  # the expert keeps its turn after the seed rounds

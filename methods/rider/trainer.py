@@ -219,12 +219,9 @@ def train(world: str | World = "urban", section: str = "train", budget: str = "f
             # model with 18k frames of mostly a stalled actor).
             records = []
             for e in range(plan.episodes_per_round):
-                use_seed = round_index < plan.seed_rounds or e % 2 == 1
-                # Alternate over seed episodes themselves: indexing by episode slot put every
-                # later seed episode on the waypoint controller (the shipped checkpoint's run had
-                # 6 expert episodes of 164 seed episodes).
-                policy = seed_policies[seed_episodes % 2] if use_seed else actor_policy
-                seed_episodes += int(use_seed)
+                choice = collection_policy(round_index, e, plan.seed_rounds, seed_episodes)
+                seed_episodes += int(choice is not None)
+                policy = actor_policy if choice is None else seed_policies[choice]
                 rec = collector.collect(policy, max_frames, weights)
                 buffer.add(rec)
                 records.append(rec)
@@ -256,6 +253,17 @@ def train(world: str | World = "urban", section: str = "train", budget: str = "f
         print(f"rider: {meta['episodes']} episodes, {meta['frames']} frames, {meta['rounds']} rounds, "
               f"{meta['wall_minutes']:.1f} min -> {out} (log {log_path})")
     return out
+
+
+def collection_policy(round_index: int, slot: int, seed_rounds: int, seed_episodes: int) -> int | None:
+    """Who drives episode `slot` of a round: None for the actor, else the index of the seed
+    controller (0 noisy expert, 1 noisy waypoint steering). Every slot of the seed rounds and every
+    second slot after them is a seed episode; seed episodes alternate among themselves (indexing by
+    slot put every later one on the waypoint controller: the shipped run had 6 expert episodes of
+    164 seed episodes)."""
+    if round_index < seed_rounds or slot % 2 == 1:
+        return seed_episodes % 2
+    return None
 
 
 def _log_row(episode: int, rec, round_index: int, weights, wm_rows, ac_rows, buffer: ReplayBuffer,

@@ -9,12 +9,10 @@
 from __future__ import annotations
 
 import os
-import socket
 import time
 from collections import Counter, deque
 from collections.abc import Callable
 from dataclasses import dataclass
-from datetime import UTC, datetime
 
 from rider_bench.errors import UserError
 from rider_bench.trial_worker import (
@@ -22,7 +20,7 @@ from rider_bench.trial_worker import (
     TrialSpec,
     error_location,
     execute_trial,
-    failure_result,
+    harness_failure,
     trial_wall_limit,
     worker_main,
 )
@@ -94,9 +92,8 @@ def run_local(specs: list[TrialSpec], world: World, workers: int, report: Report
         if attempts[spec.key] < 2:
             pending.appendleft(spec)  # retry once, on a fresh worker
         else:
-            report(spec, TrialOutcome(spec.key, failure_result(
-                "worker_crash", f"worker process died twice on this trial (exit code {code})"),
-                socket.gethostname(), datetime.now(UTC).isoformat(timespec="seconds")), None)
+            report(spec, harness_failure(spec, "worker_crash",
+                                         f"worker process died twice on this trial (exit code {code})"), None)
 
     try:
         while pending or any(s.spec is not None for s in slots):
@@ -140,9 +137,8 @@ def run_local(specs: list[TrialSpec], world: World, workers: int, report: Report
                     stop(slot, kill=True)
                     slot.spec = None
                     limit = trial_wall_limit(spec.config)
-                    report(spec, TrialOutcome(spec.key, failure_result(
-                        "planner_timeout", f"trial ran past its {limit:g} s wall-clock limit; worker killed",
-                        limit), socket.gethostname(), datetime.now(UTC).isoformat(timespec="seconds")), None)
+                    message = f"trial ran past its {limit:g} s wall-clock limit; worker killed"
+                    report(spec, harness_failure(spec, "planner_timeout", message, limit), None)
     finally:
         for slot in slots:
             if slot.process is not None:
@@ -195,13 +191,11 @@ def run_ray(specs: list[TrialSpec], world: World, workers: int, ray_address: str
             done, _ = ray.wait(list(in_flight), num_returns=1, timeout=0.5)
             for ref in done:
                 spec, _ = in_flight.pop(ref)
-                stamp = datetime.now(UTC).isoformat(timespec="seconds")
                 try:
                     report(spec, ray.get(ref), None)
                 except WorkerCrashedError as exc:
-                    report(spec, TrialOutcome(spec.key, failure_result(
-                        "worker_crash", f"Ray worker died twice on this trial: {str(exc).splitlines()[0]}"),
-                        socket.gethostname(), stamp), None)
+                    message = f"Ray worker died twice on this trial: {str(exc).splitlines()[0]}"
+                    report(spec, harness_failure(spec, "worker_crash", message), None)
                 except TaskCancelledError:
                     pass  # reported when cancelled
                 except RayTaskError as exc:
@@ -213,9 +207,8 @@ def run_ray(specs: list[TrialSpec], world: World, workers: int, ray_address: str
                 if now - submitted > limit:
                     ray.cancel(ref, force=True)
                     in_flight.pop(ref)
-                    report(spec, TrialOutcome(spec.key, failure_result(
-                        "planner_timeout", f"trial ran past its {limit:g} s wall-clock limit; task cancelled",
-                        limit), socket.gethostname(), datetime.now(UTC).isoformat(timespec="seconds")), None)
+                    message = f"trial ran past its {limit:g} s wall-clock limit; task cancelled"
+                    report(spec, harness_failure(spec, "planner_timeout", message, limit), None)
     finally:
         if started_here:
             ray.shutdown()

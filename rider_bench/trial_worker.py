@@ -51,7 +51,6 @@ class TrialOutcome:
     started_at: str
 
 
-
 def close_quietly(planner: object) -> None:
     close = getattr(planner, "close", None)
     if callable(close):
@@ -111,6 +110,13 @@ def failure_result(reason: str, error: str, wall_time: float = float("nan")) -> 
     """A trial that ended without an episode result (killed, crashed, timed out in a hang)."""
     return TrialResult(outcome=FAILURE, reason=reason, distance=float("nan"), time=float("nan"),
                        path=np.zeros((0, 2)), wall_time=wall_time, error=error)
+
+
+def harness_failure(spec: TrialSpec, reason: str, error: str,
+                    wall_time: float = float("nan")) -> TrialOutcome:
+    """The outcome the parent records for a trial that the harness had to end (killed, crashed)."""
+    return TrialOutcome(spec.key, failure_result(reason, error, wall_time), socket.gethostname(),
+                        datetime.now(UTC).isoformat(timespec="seconds"))
 
 
 def _import_function(target: str) -> Callable:

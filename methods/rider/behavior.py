@@ -33,28 +33,29 @@ class Actor(nn.Module):
     def sample(self, z: torch.Tensor, goal: torch.Tensor, generator: torch.Generator | None) -> torch.Tensor:
         """-> pre-tanh action sample (no gradient); the action is tanh of it."""
         with torch.no_grad():
-            mean, log_std = self(z, goal)
-            return mean + log_std.exp() * torch.randn(mean.shape, generator=generator)
+            return self.rsample(z, goal, generator)[0]
 
     def rsample(self, z: torch.Tensor, goal: torch.Tensor,
                 generator: torch.Generator | None) -> tuple[torch.Tensor, torch.Tensor]:
-        """-> (pre-tanh action sample, entropy of the pre-tanh Gaussian), both with gradient
-        (reparameterised: the return's gradient reaches the actor through the action)."""
+        """-> (pre-tanh action sample, entropy of the pre-tanh Gaussian), with gradient where
+        enabled (reparameterised: the return's gradient reaches the actor through the action)."""
         mean, log_std = self(z, goal)
-        pre = mean + log_std.exp() * torch.randn(mean.shape, generator=generator)
-        return pre, (log_std + 0.5 * math.log(2 * math.pi * math.e)).sum(-1)
+        return mean + log_std.exp() * torch.randn(mean.shape, generator=generator), gaussian_entropy(log_std)
 
     def log_prob_entropy(self, z: torch.Tensor, goal: torch.Tensor,
                          pre: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """log p(tanh(pre)) and the pre-tanh Gaussian's entropy, both with gradient."""
         mean, log_std = self(z, goal)
-        log_prob = squashed_log_prob(pre, mean, log_std.exp())
-        entropy = (log_std + 0.5 * math.log(2 * math.pi * math.e)).sum(-1)
-        return log_prob, entropy
+        return squashed_log_prob(pre, mean, log_std.exp()), gaussian_entropy(log_std)
 
     def mode(self, z: torch.Tensor, goal: torch.Tensor) -> torch.Tensor:
         mean, _ = self(z, goal)
         return torch.tanh(mean)
+
+
+def gaussian_entropy(log_std: torch.Tensor) -> torch.Tensor:
+    """Entropy of a diagonal Gaussian from its log-std (..., d) -> (...)."""
+    return (log_std + 0.5 * math.log(2 * math.pi * math.e)).sum(-1)
 
 
 def squashed_log_prob(pre: torch.Tensor, mean: torch.Tensor, std: torch.Tensor) -> torch.Tensor:

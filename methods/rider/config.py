@@ -13,6 +13,9 @@ from dataclasses import asdict, dataclass, fields
 CHECKPOINT_FORMAT = 1  # bump when the saved layout or the network shapes change incompatibly
 
 
+ACTOR_GRADIENTS = ("dynamics", "reinforce")
+
+
 @dataclass(frozen=True)
 class RiderConfig:
     # --- latent space (T_u and D_v) ---
@@ -81,6 +84,11 @@ class RiderConfig:
     # and between frames D_v carries the latent, as at execution.
     model_hz: float = 7.5
     collect_control_hz: float = 15.0
+
+    def __post_init__(self) -> None:
+        if self.actor_gradient not in ACTOR_GRADIENTS:  # a typo must not silently mean REINFORCE
+            raise ValueError(f"actor_gradient must be one of {', '.join(ACTOR_GRADIENTS)}, "
+                             f"got {self.actor_gradient!r}")
 
     def to_dict(self) -> dict:
         return asdict(self)

@@ -42,7 +42,7 @@ class Rollout:
     reward: torch.Tensor  # (H, N) eq. (2) reward of each step (plus the failure penalty)
     continuation: torch.Tensor  # (H, N) probability that the state after step t is not a failure
     terms: dict[str, torch.Tensor]  # (H, N) each reward term, for logging
-    entropy: torch.Tensor | None = None  # (H, N) action entropy, with gradient (differentiable rollouts)
+    entropy: torch.Tensor  # (H, N) entropy of each step's action distribution (with gradient if kept)
 
 
 def step_reward(waypoint: torch.Tensor, next_waypoint: torch.Tensor, next_heads: HeadOutputs,
@@ -71,38 +71,28 @@ def imagine(model: ImaginationModel, actor: Actor, z0: torch.Tensor, waypoint0: 
     """Roll H steps from encoded start states z0 (N, q) with robot-frame waypoints (N, 2).
     `differentiable` keeps the graph from the actor's reparameterised actions to every reward."""
     with torch.set_grad_enabled(differentiable):
-        return _imagine(model, actor, z0, waypoint0, weights, cfg, generator, differentiable)
-
-
-def _imagine(model: ImaginationModel, actor: Actor, z0: torch.Tensor, waypoint0: torch.Tensor,
-             weights: tuple[float, float, float], cfg: RiderConfig, generator: torch.Generator | None,
-             differentiable: bool) -> Rollout:
-    z, wp = z0, waypoint0
-    zs, goals, pres, rewards, conts = [z], [goal_features(wp, cfg.goal_feature_range)], [], [], []
-    entropies: list[torch.Tensor] = []
-    terms: dict[str, list[torch.Tensor]] = {}
-    for _ in range(cfg.horizon):
-        if differentiable:
+        z, wp = z0, waypoint0
+        zs, goals, pres, rewards, conts = [z], [goal_features(wp, cfg.goal_feature_range)], [], [], []
+        entropies: list[torch.Tensor] = []
+        terms: dict[str, list[torch.Tensor]] = {}
+        for _ in range(cfg.horizon):
             pre, entropy = actor.rsample(z, goals[-1], generator)
+            action = torch.tanh(pre)
+            next_wp = move_waypoint(wp, model.displacement(z, action))
+            z_next = model.step(z, action, generator)
+            reward, step_terms = step_reward(wp, next_wp, model.state_heads(z_next), weights, cfg)
+            for k, v in step_terms.items():
+                terms.setdefault(k, []).append(v)
+            pres.append(pre)
             entropies.append(entropy)
-        else:
-            pre = actor.sample(z, goals[-1], generator)
-        action = torch.tanh(pre)
-        next_wp = move_waypoint(wp, model.displacement(z, action))
-        z_next = model.step(z, action, generator)
-        reward, step_terms = step_reward(wp, next_wp, model.state_heads(z_next), weights, cfg)
-        for k, v in step_terms.items():
-            terms.setdefault(k, []).append(v)
-        pres.append(pre)
-        rewards.append(reward)
-        conts.append(step_terms["continuation"])
-        z, wp = z_next, next_wp
-        zs.append(z)
-        goals.append(goal_features(wp, cfg.goal_feature_range))
-    return Rollout(z=torch.stack(zs), goal=torch.stack(goals), pre_action=torch.stack(pres),
-                   reward=torch.stack(rewards), continuation=torch.stack(conts),
-                   terms={k: torch.stack(v) for k, v in terms.items()},
-                   entropy=torch.stack(entropies) if entropies else None)
+            rewards.append(reward)
+            conts.append(step_terms["continuation"])
+            z, wp = z_next, next_wp
+            zs.append(z)
+            goals.append(goal_features(wp, cfg.goal_feature_range))
+        return Rollout(z=torch.stack(zs), goal=torch.stack(goals), pre_action=torch.stack(pres),
+                       reward=torch.stack(rewards), continuation=torch.stack(conts),
+                       terms={k: torch.stack(v) for k, v in terms.items()}, entropy=torch.stack(entropies))
 
 
 def lambda_returns(reward: torch.Tensor, value: torch.Tensor, continuation: torch.Tensor, gamma: float,
@@ -131,32 +121,41 @@ class ReturnScale:
         return max(1.0, self.value)
 
 
+def _alive_discount(continuation: torch.Tensor, gamma: float) -> torch.Tensor:
+    """(H, N) gamma^t times the probability of still being alive at t (a failed rollout stops counting)."""
+    alive = torch.cat([torch.ones_like(continuation[:1]), torch.cumprod(continuation[:-1], dim=0)], dim=0)
+    return alive * gamma ** torch.arange(continuation.shape[0], dtype=torch.float32)[:, None]
+
+
+def _losses(policy: torch.Tensor, entropy_bonus: torch.Tensor, value: torch.Tensor, returns: torch.Tensor,
+            discount: torch.Tensor, rollout: Rollout, cfg: RiderConfig) -> dict[str, torch.Tensor]:
+    """Both estimators' named losses and logged numbers: the actor's policy term minus the
+    entropy bonus; the critic regresses on the returns."""
+    returns = returns.detach()
+    return {
+        "actor": policy - cfg.actor_entropy * entropy_bonus,
+        "critic": 0.5 * (discount * (value - returns).pow(2)).mean(),
+        "policy": policy.detach(), "action_entropy": entropy_bonus.detach(),
+        "critic_value": value.detach().mean(), "imagined_return": rollout.reward.detach().sum(0).mean(),
+        "lambda_return": returns.mean(),
+    }
+
+
 def actor_critic_losses(rollout: Rollout, actor: Actor, critic: Critic, target_critic: Critic,
                         scale: ReturnScale, cfg: RiderConfig) -> dict[str, torch.Tensor]:
     """Eq. (3): sum_t gamma^t ln p(a_t) (R_t - Rbar_t) + entropy, with R_t the lambda-return and
     Rbar_t the critic's baseline; the critic regresses on the lambda-returns."""
-    horizon = rollout.reward.shape[0]
     with torch.no_grad():
         target_values = target_critic(rollout.z, rollout.goal)  # (H+1, N)
         returns = lambda_returns(rollout.reward, target_values, rollout.continuation, cfg.gamma, cfg.lam)
-        # gamma^t times the probability of still being alive at t (a failed rollout stops counting).
-        alive = torch.cat([torch.ones_like(rollout.continuation[:1]),
-                           torch.cumprod(rollout.continuation[:-1], dim=0)], dim=0)
-        discount = alive * cfg.gamma ** torch.arange(horizon, dtype=torch.float32)[:, None]
+        discount = _alive_discount(rollout.continuation, cfg.gamma)
         baseline = critic(rollout.z[:-1], rollout.goal[:-1])
         advantage = (returns - baseline) / scale.update(returns)
     log_prob, entropy = actor.log_prob_entropy(rollout.z[:-1], rollout.goal[:-1], rollout.pre_action)
     policy = -(discount * log_prob * advantage).mean()
     entropy_bonus = (discount * entropy).mean()
-    actor_loss = policy - cfg.actor_entropy * entropy_bonus
     value = critic(rollout.z[:-1], rollout.goal[:-1])
-    critic_loss = 0.5 * (discount * (value - returns).pow(2)).mean()
-    return {
-        "actor": actor_loss, "critic": critic_loss, "policy": policy.detach(),
-        "action_entropy": entropy_bonus.detach(),
-        "critic_value": value.detach().mean(), "imagined_return": rollout.reward.sum(0).mean(),
-        "lambda_return": returns.mean(),
-    }
+    return _losses(policy, entropy_bonus, value, returns, discount, rollout, cfg)
 
 
 def dynamics_actor_critic_losses(rollout: Rollout, critic: Critic, target_critic: Critic,
@@ -164,22 +163,12 @@ def dynamics_actor_critic_losses(rollout: Rollout, critic: Critic, target_critic
     """The "dynamics" estimator: the actor maximises the discounted lambda-return of a
     differentiable rollout (bootstrapped by the target critic, whose weights it does not move)
     plus action entropy; the critic regresses on the same returns, detached."""
-    horizon = rollout.reward.shape[0]
     target_values = target_critic(rollout.z, rollout.goal)  # gradient flows through z only
     returns = lambda_returns(rollout.reward, target_values, rollout.continuation, cfg.gamma, cfg.lam)
     with torch.no_grad():
-        alive = torch.cat([torch.ones_like(rollout.continuation[:1]),
-                           torch.cumprod(rollout.continuation[:-1], dim=0)], dim=0)
-        discount = alive * cfg.gamma ** torch.arange(horizon, dtype=torch.float32)[:, None]
+        discount = _alive_discount(rollout.continuation, cfg.gamma)
         spread = scale.update(returns.detach())
     policy = -(discount * returns).mean() / spread
     entropy_bonus = (discount * rollout.entropy).mean()
-    actor_loss = policy - cfg.actor_entropy * entropy_bonus
     value = critic(rollout.z[:-1].detach(), rollout.goal[:-1].detach())
-    critic_loss = 0.5 * (discount * (value - returns.detach()).pow(2)).mean()
-    return {
-        "actor": actor_loss, "critic": critic_loss, "policy": policy.detach(),
-        "action_entropy": entropy_bonus.detach(),
-        "critic_value": value.detach().mean(), "imagined_return": rollout.reward.detach().sum(0).mean(),
-        "lambda_return": returns.detach().mean(),
-    }
+    return _losses(policy, entropy_bonus, value, returns, discount, rollout, cfg)

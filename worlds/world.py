@@ -99,22 +99,26 @@ class World:
 
         seg = np.linalg.norm(np.diff(self.route, axis=0), axis=1)
         cum = np.concatenate([[0.0], np.cumsum(seg)])
-        for length in np.arange(route_length, cum[-1], CUT_STEP_M):
-            k = int(np.searchsorted(cum, length))  # first waypoint past the cut
-            frac = (length - cum[k - 1]) / max(seg[k - 1], 1e-9)
-            end = self.route[k - 1] + frac * (self.route[k] - self.route[k - 1])
-            if self.clear_of_obstacles(end, GOAL_CLEARANCE_M):
-                return replace(self, route=np.vstack([self.route[:k], end[None]]))
-        return self
+        lengths = np.arange(route_length, cum[-1], CUT_STEP_M)  # the cut, then each step on
+        k = np.searchsorted(cum, lengths)  # first waypoint past each candidate
+        frac = (lengths - cum[k - 1]) / np.maximum(seg[k - 1], 1e-9)
+        ends = self.route[k - 1] + frac[:, None] * (self.route[k] - self.route[k - 1])
+        clear = np.flatnonzero(self.obstacle_clearance(ends) >= GOAL_CLEARANCE_M)
+        if clear.size == 0:
+            return self
+        first = clear[0]
+        return replace(self, route=np.vstack([self.route[:k[first]], ends[first][None]]))
 
-    def clear_of_obstacles(self, point: np.ndarray, margin: float) -> bool:
-        """Whether `point` (x, y) is at least `margin` outside every obstacle's footprint circle."""
+    def obstacle_clearance(self, points: np.ndarray) -> np.ndarray:
+        """(n,) distance of each (x, y) point outside the nearest obstacle's footprint circle
+        (negative inside one; inf without obstacles)."""
+        points = np.asarray(points, dtype=float).reshape(-1, 2)
         if not self.obstacles:
-            return True
+            return np.full(len(points), np.inf)
         centres = np.array([(ob.x, ob.y) for ob in self.obstacles])
         radii = np.array([ob.footprint_radius for ob in self.obstacles])
-        return bool(np.all(np.linalg.norm(centres - np.asarray(point)[None, :2], axis=1) >= radii + margin))
-
+        gaps = np.linalg.norm(points[:, None, :] - centres[None], axis=2) - radii[None]
+        return gaps.min(axis=1)
 
 CUT_STEP_M = 0.5
 GOAL_CLEARANCE_M = 1.0  # about the robot's half-width: the goal must be reachable, not touched

@@ -84,9 +84,10 @@ def _add_obstacles(client: int, obs: ObstacleSet, scene: Scene) -> None:
     keys, inverse = np.unique(tiles, axis=0, return_inverse=True)
     # PyBullet keeps only the first MAX_COMPOUND_SHAPES children of a compound and drops the
     # rest without a word, so each tile is split into compounds of at most that many shapes.
-    groups = [chunk for k in range(len(keys))
-              for chunk in np.array_split(np.nonzero(inverse.ravel() == k)[0],
-                                          -(-int(np.sum(inverse.ravel() == k)) // MAX_COMPOUND_SHAPES))]
+    groups = []
+    for k in range(len(keys)):
+        tile = np.flatnonzero(inverse.ravel() == k)
+        groups += np.array_split(tile, -(-len(tile) // MAX_COMPOUND_SHAPES))
     for members in groups:
         types, radii, halves, lengths, positions, orientations = [], [], [], [], [], []
         for i in members:

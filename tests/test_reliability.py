@@ -101,6 +101,20 @@ def _count(db: Path) -> int:
         return 0
 
 
+def _start_run(planner: str, trials: int, db: Path) -> subprocess.Popen:
+    """`run_trials` on a 6 m flat route with one pool worker, in its own process group."""
+    script = (
+        f"import sys; sys.path.insert(0, {str(TESTS_DIR)!r})\n"
+        "from rider_bench.runner import run_trials\n"
+        "from rider_bench.trial import EpisodeConfig\n"
+        "from rider_bench.worlds.testing import flat_world\n"
+        f"run_trials(flat_world(route_length=6.0), [{planner!r}], trials={trials}, db={str(db)!r},\n"
+        "           workers=1, config=EpisodeConfig(obs_hz=5.0, control_hz=15.0, act_timeout_s=1.0),\n"
+        "           progress=False)\n"
+    )
+    return subprocess.Popen([sys.executable, "-c", script], start_new_session=True)
+
+
 def _group_ends_within(pgid: int, seconds: float) -> bool:
     """True once no process of the group is left (a killed run's workers must follow it)."""
     deadline = time.monotonic() + seconds
@@ -115,16 +129,7 @@ def _group_ends_within(pgid: int, seconds: float) -> bool:
 
 def test_a_killed_runs_worker_stops_mid_trial(tmp_path):
     """SIGKILL of `run` must not leave its pool worker driving a trial nobody will store."""
-    script = (
-        f"import sys; sys.path.insert(0, {str(TESTS_DIR)!r})\n"
-        "from rider_bench.runner import run_trials\n"
-        "from rider_bench.trial import EpisodeConfig\n"
-        "from rider_bench.worlds.testing import flat_world\n"
-        "run_trials(flat_world(route_length=6.0), ['faulty_planners:SlowStandStill'], trials=1,\n"
-        f"           db={str(tmp_path / 'k.sqlite')!r}, workers=1,\n"
-        "           config=EpisodeConfig(obs_hz=5.0, control_hz=15.0, act_timeout_s=1.0), progress=False)\n"
-    )
-    proc = subprocess.Popen([sys.executable, "-c", script], start_new_session=True)
+    proc = _start_run("faulty_planners:SlowStandStill", 1, tmp_path / "k.sqlite")
     try:
         time.sleep(8.0)  # the worker boots and starts its trial (about 3 s), which lasts far longer
         assert proc.poll() is None, "the run ended before it could be killed"
@@ -141,15 +146,7 @@ def test_a_killed_runs_worker_stops_mid_trial(tmp_path):
 def test_sigkill_mid_run_then_the_same_run_resumes(world, tmp_path):
     db = tmp_path / "r.sqlite"
     trials = 4
-    script = (
-        f"import sys; sys.path.insert(0, {str(TESTS_DIR)!r})\n"
-        "from rider_bench.runner import run_trials\n"
-        "from rider_bench.trial import EpisodeConfig\n"
-        "from rider_bench.worlds.testing import flat_world\n"
-        f"run_trials(flat_world(route_length=6.0), ['pursuit'], trials={trials}, db={str(db)!r}, workers=1,\n"
-        "           config=EpisodeConfig(obs_hz=5.0, control_hz=15.0, act_timeout_s=1.0), progress=False)\n"
-    )
-    proc = subprocess.Popen([sys.executable, "-c", script], start_new_session=True)
+    proc = _start_run("pursuit", trials, db)
     try:
         deadline = time.monotonic() + 120
         while _count(db) < 1 and proc.poll() is None and time.monotonic() < deadline:

@@ -14,6 +14,7 @@ from rider_bench.methods.pursuit import PurePursuitPlanner
 from rider_bench.planner import Action, Observation, Task
 
 CRASH_MARKER_ENV = "RIDER_BENCH_TEST_CRASH_MARKER"
+STARTED_MARKER_ENV = "RIDER_BENCH_TEST_STARTED_MARKER"
 
 
 class _Faulty:
@@ -92,7 +93,14 @@ class CrashOnce(PurePursuitPlanner):
 
 class SlowStandStill(_Faulty):
     """Thinks 0.2 s per act() (well inside the limit) and never moves: a trial that lasts until
-    the stuck rule ends it, tens of seconds of wall time, for killing a run mid-trial."""
+    the stuck rule ends it, tens of seconds of wall time, for killing a run mid-trial. Touches the
+    file named by STARTED_MARKER_ENV (if set) once its trial is under way."""
+
+    def reset(self, task: Task, seed: int) -> None:
+        super().reset(task, seed)
+        marker = os.environ.get(STARTED_MARKER_ENV)
+        if marker:
+            Path(marker).touch()
 
     def act(self, obs: Observation | None) -> Action:
         time.sleep(0.2)

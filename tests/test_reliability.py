@@ -14,7 +14,7 @@ import time
 from pathlib import Path
 
 import pytest
-from faulty_planners import CRASH_MARKER_ENV
+from faulty_planners import CRASH_MARKER_ENV, STARTED_MARKER_ENV
 
 from rider_bench.runner import run_trials
 from rider_bench.store import Store
@@ -101,7 +101,7 @@ def _count(db: Path) -> int:
         return 0
 
 
-def _start_run(planner: str, trials: int, db: Path) -> subprocess.Popen:
+def _start_run(planner: str, trials: int, db: Path, env: dict[str, str] | None = None) -> subprocess.Popen:
     """`run_trials` on a 6 m flat route with one pool worker, in its own process group."""
     script = (
         f"import sys; sys.path.insert(0, {str(TESTS_DIR)!r})\n"
@@ -112,7 +112,8 @@ def _start_run(planner: str, trials: int, db: Path) -> subprocess.Popen:
         "           workers=1, config=EpisodeConfig(obs_hz=5.0, control_hz=15.0, act_timeout_s=1.0),\n"
         "           progress=False)\n"
     )
-    return subprocess.Popen([sys.executable, "-c", script], start_new_session=True)
+    return subprocess.Popen([sys.executable, "-c", script], start_new_session=True,
+                            env={**os.environ, **(env or {})})
 
 
 def _group_ends_within(pgid: int, seconds: float) -> bool:
@@ -129,10 +130,15 @@ def _group_ends_within(pgid: int, seconds: float) -> bool:
 
 def test_a_killed_runs_worker_stops_mid_trial(tmp_path):
     """SIGKILL of `run` must not leave its pool worker driving a trial nobody will store."""
-    proc = _start_run("faulty_planners:SlowStandStill", 1, tmp_path / "k.sqlite")
+    started = tmp_path / "trial-started"
+    proc = _start_run("faulty_planners:SlowStandStill", 1, tmp_path / "k.sqlite",
+                      env={STARTED_MARKER_ENV: str(started)})
     try:
-        time.sleep(8.0)  # the worker boots and starts its trial (about 3 s), which lasts far longer
-        assert proc.poll() is None, "the run ended before it could be killed"
+        deadline = time.monotonic() + 120
+        while not started.exists() and proc.poll() is None and time.monotonic() < deadline:
+            time.sleep(0.2)  # the worker boots (about 3 s) and its planner's reset() marks the trial begun
+        time.sleep(1.0)  # well into the trial, which lasts tens of seconds
+        assert started.exists() and proc.poll() is None, "the run ended before it could be killed"
         os.kill(proc.pid, signal.SIGKILL)
         proc.wait(timeout=10)
         assert _group_ends_within(proc.pid, 6.0), "the killed run's worker kept running"

@@ -367,16 +367,21 @@ def train(
     out: Path | None = typer.Option(None, "--out", help="Checkpoint path (default: the shipped path)."),
     seed: int = typer.Option(0, "--seed", min=0),
     progress: bool = typer.Option(True, "--progress/--no-progress"),
+    resume: Path | None = typer.Option(None, "--resume", help="Continue the interrupted run that wrote "
+                                       "this checkpoint (minutes, episodes and replay carry on; rider)."),
+    reset_actor: bool = typer.Option(False, "--reset-actor", help="With --resume: start the actor "
+                                     "afresh, keeping the world model and critic."),
 ) -> None:
     """Train a learning method and write its checkpoint."""
-    from rider_bench.training import chosen_budget, find_trainer
+    from rider_bench.training import chosen_budget, find_trainer, resume_settings
 
     trainer = find_trainer(method)
     chosen = chosen_budget(method, trainer, budget)
     if out is not None and not out.parent.is_dir():
         raise UserError(f"--out directory {out.parent} does not exist")
+    extra = resume_settings(method, trainer, resume, reset_actor)
     path = trainer.train(world=world, section=section.value, budget=chosen, out=out, seed=seed,
-                         progress=progress)
+                         progress=progress, **extra)
     typer.echo(f"wrote {path}")
 
 

@@ -1,7 +1,9 @@
 """Trainers: what `rider-bench train NAME` runs, registered like planners.
 
 A trainer is any object with `budgets` (the names `--budget` accepts), `default_budget` and
-`train(world, section, budget, out, seed, progress) -> Path` (the checkpoint written). It is
+`train(world, section, budget, out, seed, progress) -> Path` (the checkpoint written); one that
+can continue an interrupted run also has `resumable = True` and takes `resume` (a checkpoint) and
+`reset_actor` keywords. It is
 found through the entry-point group `rider_bench.trainers` (the built-ins are registered the
 same way, in this project's pyproject.toml), so a plugin that ships a planner can ship its
 trainer too. :class:`Trainer` is a ready-made one.
@@ -38,14 +40,16 @@ class Trainer:
     budgets: tuple[str, ...]
     run: TrainFunction
     default_budget: str = "full"
+    resumable: bool = False  # run() takes resume= and reset_actor= (rider's trainer)
 
     def __post_init__(self) -> None:
         if self.default_budget not in self.budgets:
             raise ValueError(f"default budget {self.default_budget!r} is not one of {self.budgets}")
 
     def train(self, world: str, section: str, budget: str, out: Path | None, seed: int,
-              progress: bool) -> Path:
-        return self.run(world=world, section=section, budget=budget, out=out, seed=seed, progress=progress)
+              progress: bool, **resume) -> Path:
+        return self.run(world=world, section=section, budget=budget, out=out, seed=seed, progress=progress,
+                        **resume)
 
 
 def trainer_names() -> list[str]:
@@ -74,3 +78,17 @@ def chosen_budget(name: str, trainer: TrainerProtocol, budget: str | None) -> st
     if budget not in trainer.budgets:
         raise UserError(unknown(f"budget for {name}", budget, trainer.budgets))
     return budget
+
+
+def resume_settings(name: str, trainer: TrainerProtocol, resume: Path | None, reset_actor: bool) -> dict:
+    """The keywords that continue an interrupted run, checked: only a resumable trainer takes
+    them, and the checkpoint must exist."""
+    if resume is None:
+        if reset_actor:
+            raise UserError("--reset-actor needs --resume CHECKPOINT")
+        return {}
+    if not getattr(trainer, "resumable", False):
+        raise UserError(f"method '{name}' cannot resume a run (train it again from the start)")
+    if not resume.is_file():
+        raise UserError(f"--resume checkpoint {resume} not found")
+    return {"resume": resume, "reset_actor": reset_actor}

@@ -107,6 +107,9 @@ def test_malformed_world_toml(tmp_path, bad_spec, pattern, replacement, fragment
 
 @pytest.mark.parametrize("args, fragment", [
     (["train", "alchemy"], "unknown method 'alchemy'"),
+    (["train", "tral", "--resume", "README.md"], "cannot resume"),
+    (["train", "rider", "--resume", "missing.pt"], "not found"),
+    (["train", "rider", "--reset-actor"], "--reset-actor needs --resume"),
     (["latency", "--planners", "warp-drive"], "unknown planner"),
     (["show", "--world", "atlantis"], "unknown world"),
     (["table", "--format", "docx"], "--format"),

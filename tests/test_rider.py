@@ -265,3 +265,15 @@ def test_open_loop_heads_learn_what_the_window_start_cannot_show(fitted):
     first = np.mean([h["open_head_clearance"] for h in history[:10]])
     last = np.mean([h["open_head_clearance"] for h in history[-10:]])
     assert last < 0.5 * first
+
+
+def test_a_resumed_run_keeps_the_checkpoint_shapes_and_takes_the_code_training_settings():
+    import dataclasses
+
+    from rider_bench.methods.rider.config import RiderConfig
+
+    saved = dataclasses.replace(RiderConfig(), latent_dim=16, actor_entropy=9e-3, kl_weight=0.7)
+    current = dataclasses.replace(RiderConfig(), actor_entropy=3e-4)
+    resumed = saved.with_training_settings_of(current)
+    assert resumed.latent_dim == 16  # a shape: the checkpoint's networks are rebuilt as saved
+    assert resumed.actor_entropy == 3e-4 and resumed.kl_weight == current.kl_weight  # the code's

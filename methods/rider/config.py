@@ -14,6 +14,11 @@ CHECKPOINT_FORMAT = 2  # bump when the saved layout or the network shapes change
 
 
 ACTOR_GRADIENTS = ("dynamics", "reinforce")
+# Fields that fix the networks' shapes or what their outputs mean: a checkpoint keeps its own.
+SHAPE_FIELDS = ("latent_dim", "min_std", "max_std", "image_channels", "elevation_channels", "embed_dim",
+                "state_hidden", "depth_range", "elevation_scale", "gru_hidden", "head_hidden", "clearance_cap",
+                "failure_horizon", "ttc_cap", "actor_hidden", "critic_hidden", "max_speed", "max_omega",
+                "reverse_fraction", "model_hz", "goal_feature_range")
 
 
 @dataclass(frozen=True)
@@ -61,7 +66,11 @@ class RiderConfig:
     horizon: int = 15  # H, imagined steps (2 s at 7.5 Hz)
     gamma: float = 0.97
     lam: float = 0.95  # lambda-return mixing
-    actor_entropy: float = 3e-3  # weight of the action-entropy bonus
+    actor_entropy: float = 3e-4  # weight of the action-entropy bonus (DreamerV3's, with returns
+    # normalised). Measured on the 85-min world model, a fresh actor after 200 updates at the final
+    # weights: at 3e-3 its pre-tanh speed std grew to 0.8-1.05 and its mean policy scored 0.34 in
+    # its own model; at 3e-4, std 0.14 and 0.86 (holding full speed: -0.38). The 85-min actor had
+    # std 1.5 (the ceiling) around a mean of -2: its samples moved, its mean (what runs) did not
     # How the actor's gradient is estimated. "reinforce" is eq. (3) as written: score function
     # ln p(a) times the advantage over the critic. "dynamics" backpropagates the lambda-return
     # through D_v, the heads and the reparameterised action (DreamerV1's estimator for continuous
@@ -109,6 +118,11 @@ class RiderConfig:
             raise ValueError(f"actor_gradient must be one of {', '.join(ACTOR_GRADIENTS)}, "
                              f"got {self.actor_gradient!r}")
 
+    def with_training_settings_of(self, current: RiderConfig) -> RiderConfig:
+        """This checkpoint's network shapes with `current`'s training settings: a resumed run
+        continues with the code's losses and rates (one resumes after a fix), on the same networks."""
+        return RiderConfig(**{**current.to_dict(), **{k: getattr(self, k) for k in SHAPE_FIELDS}})
+
     def to_dict(self) -> dict:
         return asdict(self)
 
@@ -145,7 +159,7 @@ BUDGETS: dict[str, Budget] = {
     "quick": Budget(name="quick", rounds=2, max_minutes=1.5, episodes_per_round=2, episode_seconds=6.0,
                     seed_rounds=1, model_updates=8, behavior_updates=6, imagination_starts=64,
                     replay_steps=2_000, route_length=25.0, batch_windows=4),
-    "full": Budget(name="full", rounds=100_000, max_minutes=85.0, episodes_per_round=0, episode_seconds=25.0,
+    "full": Budget(name="full", rounds=100_000, max_minutes=110.0, episodes_per_round=0, episode_seconds=25.0,
                    seed_rounds=0, model_updates=40, behavior_updates=20, imagination_starts=256,
                    replay_steps=200_000, route_length=50.0, batch_windows=8, background_collection=True,
                    min_frames=3_000, behavior_start=1_200, actor_ready=200),

@@ -61,7 +61,7 @@ class ActorPolicy:
         f = frame_arrays(obs)
         image, grid, state = encoder_inputs(f.rgb[None], f.depth[None], f.elevation[None], f.known[None],
                                             f.state[None], cfg.depth_range, cfg.elevation_scale)
-        z = self.nets.model.encode(image, grid, state).sample(self.generator)
+        z = self.nets.model.encode(image, grid, state).mean  # as at execution; the action is sampled
         goal = goal_features(torch.as_tensor(f.waypoint)[None], cfg.goal_feature_range)
         pre = self.nets.actor.sample(z, goal, self.generator)
         action = scale_action(torch.tanh(pre)[0], cfg.max_speed, cfg.max_omega, cfg.reverse_fraction)
@@ -121,7 +121,8 @@ class Learner:
             with torch.no_grad():
                 image, grid, state = encoder_inputs(batch.rgb, batch.depth, batch.elevation, batch.known,
                                                     batch.state, cfg.depth_range, cfg.elevation_scale)
-                z0 = nets.model.encode(image, grid, state).sample(self.generator)
+                # The posterior mean, as the planner reads it (a sample's noise is not what it sees)
+                z0 = nets.model.encode(image, grid, state).mean
             differentiable = cfg.actor_gradient == "dynamics"
             rollout = imagine(nets.model, nets.actor, z0, batch.waypoint.reshape(-1, 2), weights, cfg,
                               self.generator, differentiable=differentiable)
@@ -198,6 +199,8 @@ def train(world: str | World = "urban", section: str = "train", budget: str = "f
     rng = np.random.default_rng(seed + (1 if resume else 0))
     gen = torch.Generator().manual_seed(seed + (1 if resume else 0))
     nets = load_checkpoint(resume) if resume else RiderNetworks.create(cfg, seed)
+    if resume:  # the checkpoint's shapes, the code's training settings (RiderConfig.with_training_settings_of)
+        nets.cfg = nets.cfg.with_training_settings_of(cfg)
     cfg = nets.cfg
     if resume and reset_actor:
         nets.actor = RiderNetworks.create(cfg, seed + 1).actor

@@ -218,6 +218,9 @@ def test_quick_training_gives_a_checkpoint_that_completes_a_trial(tmp_path):
     log = (tmp_path / "rider_log.csv").read_text().splitlines()
     assert log[0].startswith("episode,episode_reward,critic_value,critic_loss,kl_loss,actor_loss")
     assert len(log) >= 2
+    from rider_bench.methods.rider.checkpoint import load_checkpoint
+
+    assert load_checkpoint(ckpt).meta["final_behavior_updates"] == 6  # the final fit on the frozen model ran
     planner = RiderPlanner(checkpoint=ckpt)
     result = run_trial(flat_world(route_length=8.0), planner, EpisodeConfig(max_time=4.0), seed=0)
     assert result.reason in REASONS, result.reason

@@ -153,16 +153,20 @@ class Budget:
     behavior_start: int = 0  # world-model updates before behaviour learning starts (a model that
     # cannot yet see obstacles teaches the actor to drive into them: half the shipped run's compute)
     actor_ready: int = 0  # behaviour updates before the actor drives collection episodes
+    final_behavior_updates: int = 0  # after the last round: B_w fitted this many more times in
+    # rehearsals of the final world model, frozen, at the final weights (step 2 of the paper's
+    # two-step optimisation, once more against the model that ships; docs/rider.md)
 
 
 BUDGETS: dict[str, Budget] = {
     "quick": Budget(name="quick", rounds=2, max_minutes=1.5, episodes_per_round=2, episode_seconds=6.0,
                     seed_rounds=1, model_updates=8, behavior_updates=6, imagination_starts=64,
-                    replay_steps=2_000, route_length=25.0, batch_windows=4),
+                    replay_steps=2_000, route_length=25.0, batch_windows=4, final_behavior_updates=6),
     "full": Budget(name="full", rounds=100_000, max_minutes=110.0, episodes_per_round=0, episode_seconds=25.0,
                    seed_rounds=0, model_updates=40, behavior_updates=20, imagination_starts=256,
                    replay_steps=200_000, route_length=50.0, batch_windows=8, background_collection=True,
-                   min_frames=3_000, behavior_start=1_200, actor_ready=200),
+                   min_frames=3_000, behavior_start=1_200, actor_ready=200,
+                   final_behavior_updates=300),
 }
 
 

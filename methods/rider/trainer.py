@@ -14,6 +14,7 @@ import copy
 import csv
 import shutil
 import time
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -304,12 +305,34 @@ def train(world: str | World = "urban", section: str = "train", budget: str = "f
             stop_background(proc, folder)
         if collector is not None:
             collector.close()
+    if plan.final_behavior_updates and behavior_minute is not None and not nets.meta.get("final_behavior_updates"):
+        _final_behavior(learner, buffer, plan, rng, progress)
+        nets.meta = {**nets.meta, "final_behavior_updates": plan.final_behavior_updates}
+        save_checkpoint(nets, out)
     if progress:
         meta = nets.meta
         print(f"rider: {meta.get('episodes', 0)} episodes, {meta.get('frames', 0)} frames, "
               f"{meta.get('model_updates', 0)} model / {meta.get('behavior_updates', 0)} behaviour updates, "
               f"{meta.get('wall_minutes', 0.0):.1f} min -> {out} (log {log_path})")
     return out
+
+
+def _final_behavior(learner: Learner, buffer: ReplayBuffer, plan: Budget, rng: np.random.Generator,
+                    progress: bool) -> None:
+    """B_w fitted `plan.final_behavior_updates` more times against the final world model, frozen,
+    at the final weights. Measured on the 110-min run: its actor, which had learned while the model
+    moved under it, stopped 12-14 m into the urban train route in 4 of 4 trials; after 300 such
+    updates (measured offline, on 250 of its episodes) it passed that gap in 4 of 4 (52 m, then a
+    lamp or stuck)."""
+    done = 0
+    bar = Progress(TextColumn("[bold]rider[/] final behaviour fit"), BarColumn(), TimeElapsedColumn(),
+                   disable=not progress)
+    with bar:
+        task_id = bar.add_task("final", total=plan.final_behavior_updates)
+        while done < plan.final_behavior_updates:
+            step = replace(plan, behavior_updates=min(50, plan.final_behavior_updates - done))
+            done += len(learner.fit_behavior(buffer, step, FINAL_WEIGHTS, rng))
+            bar.update(task_id, completed=done)
 
 
 def _curriculum(minutes: float, behavior_minute: float | None, plan: Budget,

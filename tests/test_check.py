@@ -41,16 +41,8 @@ def test_every_step_is_reported_once_in_order():
     assert [r.check for r in report.results] == [s.name for s in STEPS]
 
 
-# The shipped RIDER checkpoint (16 Dec) does not start the robot: its mean action from rest is
-# too slow (docs/rider.md, "Protocol": 10 of 10 trials "stuck"). strict: this fails loudly, as it
-# should, once a retrained checkpoint drives.
-RIDER_DOES_NOT_START = pytest.mark.xfail(reason="shipped RIDER checkpoint stands still (docs/rider.md)",
-                                         strict=True)
-
-
 @pytest.mark.slow
-@pytest.mark.parametrize("name", [pytest.param(n, marks=RIDER_DOES_NOT_START) if n == "rider" else n
-                                  for n in BUILTINS])
+@pytest.mark.parametrize("name", BUILTINS)
 def test_every_builtin_planner_passes(name):
     report = check_planner(name)
     failed = [f"{r.check}: {r.detail}" for r in report.results if r.status != PASS]

@@ -280,3 +280,16 @@ def test_a_resumed_run_keeps_the_checkpoint_shapes_and_takes_the_code_training_s
     resumed = saved.with_training_settings_of(current)
     assert resumed.latent_dim == 16  # a shape: the checkpoint's networks are rebuilt as saved
     assert resumed.actor_entropy == 3e-4 and resumed.kl_weight == current.kl_weight  # the code's
+
+
+@pytest.mark.slow
+def test_stop_diagnosis_scores_every_command_from_the_shipped_checkpoint():
+    from rider_bench.methods.rider.stop_diagnosis import COMMANDS, drive, score_frames
+
+    planner, rec = drive("urban", seconds=4.0, checkpoint=None)
+    frames = list(range(rec.length - 5, rec.length))
+    report = score_frames(planner, rec, frames)
+    assert report["frames"] == rec.length and report["stopped_frames"] == 5
+    assert set(report["commands"]) == set(COMMANDS)
+    assert all(np.isfinite(v["return"]) and 0.0 <= v["p_fail_after_8"] <= 1.0 for v in report["commands"].values())
+    assert len(report["actor_mean_normalised"]) == 2

@@ -1,0 +1,103 @@
+"""Why the planner stops: drive the shipped RIDER on an eval route for 25 s, then score constant
+commands from its stopped frames in its own model (imagined 2-s return, and P(fail) after 8
+model steps), beside the actor's own mean command. If the model rates driving on above stopping
+while the actor stops, the actor, not the world model, is what stands still.
+
+    python -m rider_bench.methods.rider.stop_diagnosis --world urban
+"""
+
+from __future__ import annotations
+
+import argparse
+
+import numpy as np
+import torch
+
+from rider_bench.rewards import FINAL_WEIGHTS
+
+from .diagnostics import _imagined_return, episode_latents, failure_probability
+from .features import goal_features
+
+# (normalised v, normalised omega): v = -1 is standing still, 0 is half speed, 1 full speed
+COMMANDS = {"stop": (-1.0, 0.0), "0.75 m/s straight": (-0.5, 0.0), "1.5 m/s straight": (0.0, 0.0),
+            "3 m/s straight": (1.0, 0.0), "1.5 m/s turning left": (0.0, 0.5),
+            "1.5 m/s turning right": (0.0, -0.5)}
+STOPPED_SPEED = 0.05  # m/s
+
+
+def drive(world_name: str, seconds: float, checkpoint: str | None):
+    """One episode of the planner on the eval route at the training rates -> (planner, record)."""
+    from rider_bench.sim.episode import Episode
+    from rider_bench.trial import EpisodeConfig
+    from rider_bench.worlds.generate import load_world
+
+    from .data import record_episode
+    from .planner import RiderPlanner
+
+    planner = RiderPlanner(checkpoint)
+    cfg = planner.cfg
+
+    class AsCollectionPolicy:
+        name = "rider"
+
+        def reset(self, task) -> None:
+            planner.reset(task, 0)
+
+        def act(self, obs):
+            return planner.act(obs)
+
+    episode = Episode(load_world(world_name, section="eval"),
+                      EpisodeConfig(obs_hz=cfg.model_hz, control_hz=cfg.collect_control_hz,
+                                    max_speed=cfg.max_speed, max_omega=cfg.max_omega), seed=0)
+    try:
+        return planner, record_episode(episode, AsCollectionPolicy(), cfg, 1, int(seconds * cfg.model_hz),
+                                       FINAL_WEIGHTS)
+    finally:
+        episode.close()
+
+
+def score_stopped_frames(planner, rec, last: int = 20) -> dict:
+    """`score_frames` on the last `last` frames where the robot stood still (after the first 20)."""
+    stopped = [t for t in range(rec.length) if rec.arrays["speed"][t] < STOPPED_SPEED and t > 20][-last:]
+    return score_frames(planner, rec, stopped)
+
+
+@torch.no_grad()
+def score_frames(planner, rec, stopped: list[int]) -> dict:
+    """Each of COMMANDS held from each frame in `stopped`, in the planner's own model."""
+    nets, cfg = planner.nets, planner.cfg
+    z = episode_latents(nets, rec)
+    scores = {}
+    for name, command in COMMANDS.items():
+        action = torch.tensor([command])
+        returns, p_fail = [], []
+        for t in stopped:
+            zt, wp = z[t:t + 1], torch.as_tensor(rec.arrays["waypoint"][t:t + 1]).float()
+            returns.append(_imagined_return(nets, zt, wp, action, FINAL_WEIGHTS))
+            zk = zt
+            for _ in range(8):
+                zk = nets.model.dynamics(zk, action).mean
+            p_fail.append(float(failure_probability(nets.model, zk, cfg)[0]))
+        scores[name] = {"return": float(np.mean(returns)) if stopped else float("nan"),
+                        "p_fail_after_8": float(np.mean(p_fail)) if stopped else float("nan")}
+    actor = [nets.actor.mode(z[t:t + 1], goal_features(torch.as_tensor(rec.arrays["waypoint"][t:t + 1]).float(),
+                                                       cfg.goal_feature_range))[0].tolist() for t in stopped]
+    return {"frames": rec.length, "reason": rec.reason, "progress_m": rec.progress, "stopped_frames": len(stopped),
+            "commands": scores, "actor_mean_normalised": np.mean(actor, axis=0).tolist() if actor else None}
+
+
+def main(argv: list[str] | None = None) -> None:
+    import json
+
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--world", default="urban")
+    parser.add_argument("--seconds", type=float, default=25.0)
+    parser.add_argument("--checkpoint", default=None)
+    args = parser.parse_args(argv)
+    torch.set_num_threads(1)
+    planner, rec = drive(args.world, args.seconds, args.checkpoint)
+    print(json.dumps(score_stopped_frames(planner, rec), indent=2))
+
+
+if __name__ == "__main__":
+    main()

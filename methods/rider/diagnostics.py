@@ -26,6 +26,7 @@ import torch
 from rider_bench.rewards import FINAL_WEIGHTS
 
 from .checkpoint import RiderNetworks, load_checkpoint
+from .config import RiderConfig
 from .data import Collector, EpisodeRecord, NearMissPolicy, NoisyExpertPolicy
 from .features import encoder_inputs, goal_features
 from .heads import OBSTACLE_REWARD_FLOOR
@@ -205,13 +206,14 @@ def log_by_thirds(log_csv: Path, minutes: float | None = None) -> list[dict]:
     import pandas as pd
 
     log = pd.read_csv(log_csv)
+    model_hz = RiderConfig().model_hz  # the log's frames are model steps
     end = float(minutes or log["wall_minutes"].max())
     actor = log[log["policy"] == "actor"]
     rows = []
     for k in range(3):
         lo, hi = k * end / 3, (k + 1) * end / 3
         part = actor[(actor["wall_minutes"] > lo) & (actor["wall_minutes"] <= hi)]
-        seconds = float(part["frames"].sum()) / 7.5
+        seconds = float(part["frames"].sum()) / model_hz
         collisions = int((part["reason"] == "collision").sum())
         rows.append({"minutes": f"{lo:.0f}-{hi:.0f}", "episodes": len(part),
                      "collisions_per_25s": collisions / (seconds / 25.0) if seconds else float("nan"),

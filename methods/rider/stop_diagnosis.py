@@ -66,24 +66,23 @@ def score_stopped_frames(planner, rec, last: int = 20) -> dict:
 def score_frames(planner, rec, stopped: list[int]) -> dict:
     """Each of COMMANDS held from each frame in `stopped`, in the planner's own model."""
     nets, cfg = planner.nets, planner.cfg
-    z = episode_latents(nets, rec)
+    z = episode_latents(nets, rec)[stopped]
+    waypoints = torch.as_tensor(rec.arrays["waypoint"][stopped]).float()
     scores = {}
     for name, command in COMMANDS.items():
-        action = torch.tensor([command])
-        returns, p_fail = [], []
-        for t in stopped:
-            zt, wp = z[t:t + 1], torch.as_tensor(rec.arrays["waypoint"][t:t + 1]).float()
-            returns.append(_imagined_return(nets, zt, wp, action, FINAL_WEIGHTS))
-            zk = zt
-            for _ in range(8):
-                zk = nets.model.dynamics(zk, action).mean
-            p_fail.append(float(failure_probability(nets.model, zk, cfg)[0]))
+        held = torch.tensor([command])
+        returns = [_imagined_return(nets, z[i:i + 1], waypoints[i:i + 1], held, FINAL_WEIGHTS)
+                   for i in range(len(stopped))]
+        zk = z  # all frames at once: P(fail) after 8 model steps of the command
+        for _ in range(8):
+            zk = nets.model.dynamics(zk, held.expand(len(zk), 2)).mean
+        p_fail = failure_probability(nets.model, zk, cfg)
         scores[name] = {"return": float(np.mean(returns)) if stopped else float("nan"),
-                        "p_fail_after_8": float(np.mean(p_fail)) if stopped else float("nan")}
-    actor = [nets.actor.mode(z[t:t + 1], goal_features(torch.as_tensor(rec.arrays["waypoint"][t:t + 1]).float(),
-                                                       cfg.goal_feature_range))[0].tolist() for t in stopped]
-    return {"frames": rec.length, "reason": rec.reason, "progress_m": rec.progress, "stopped_frames": len(stopped),
-            "commands": scores, "actor_mean_normalised": np.mean(actor, axis=0).tolist() if actor else None}
+                        "p_fail_after_8": float(p_fail.mean()) if stopped else float("nan")}
+    actor = nets.actor.mode(z, goal_features(waypoints, cfg.goal_feature_range))
+    return {"frames": rec.length, "reason": rec.reason, "progress_m": rec.progress,
+            "stopped_frames": len(stopped), "commands": scores,
+            "actor_mean_normalised": actor.mean(0).tolist() if stopped else None}
 
 
 def main(argv: list[str] | None = None) -> None:

@@ -14,7 +14,6 @@ import copy
 import csv
 import shutil
 import time
-from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -103,21 +102,23 @@ class Learner:
         return rows
 
     def fit_behavior(self, buffer: ReplayBuffer, plan: Budget, weights: tuple[float, float, float],
-                     rng: np.random.Generator) -> list[dict]:
-        """Step 2, world model frozen: actor and critic on imagined rollouts from encoded frames."""
+                     rng: np.random.Generator, updates: int | None = None) -> list[dict]:
+        """Step 2, world model frozen: actor and critic on imagined rollouts from encoded frames
+        (`updates` of them, by default the budget's per round)."""
         nets = self.nets
         nets.model.requires_grad_(False)  # frozen: a differentiable rollout's gradient stops at z
         try:
-            return self._behavior_updates(buffer, plan, weights, rng)
+            return self._behavior_updates(buffer, plan, weights, rng,
+                                          plan.behavior_updates if updates is None else updates)
         finally:
             nets.model.requires_grad_(True)
 
     def _behavior_updates(self, buffer: ReplayBuffer, plan: Budget, weights: tuple[float, float, float],
-                          rng: np.random.Generator) -> list[dict]:
+                          rng: np.random.Generator, updates: int) -> list[dict]:
         nets, cfg = self.nets, self.nets.cfg
         rows = []
         windows = max(1, plan.imagination_starts // cfg.window)
-        for _ in range(plan.behavior_updates):
+        for _ in range(updates):
             batch = buffer.sample(windows, cfg.window, rng)
             with torch.no_grad():
                 image, grid, state = encoder_inputs(batch.rgb, batch.depth, batch.elevation, batch.known,
@@ -287,9 +288,9 @@ def train(world: str | World = "urban", section: str = "train", budget: str = "f
                                  "model_updates": learner.model_updates, "behavior_updates": behavior_updates,
                                  "behavior_start_minute": behavior_minute, "wall_minutes": round(minutes, 2),
                                  "final_weights": list(weights),
-                                 "actor_ready": behavior_minute is not None and behavior_updates >= plan.actor_ready,
-                             "actor_reset_at_minute": done_before.get("actor_reset_at_minute",
-                                                                      nets.meta.get("actor_reset_at_minute"))}
+                                 "actor_ready": behavior_minute is not None
+                                 and behavior_updates >= plan.actor_ready,
+                                 "actor_reset_at_minute": done_before.get("actor_reset_at_minute")}
                     save_checkpoint(nets, out)
                     status = (f"round {round_index + 1} ep {episodes} frames {frames_seen} wm {learner.model_updates} "
                               f"ac {behavior_updates} kl {_mean(wm_rows, 'kl_raw'):.2f} "
@@ -322,16 +323,16 @@ def _final_behavior(learner: Learner, buffer: ReplayBuffer, plan: Budget, rng: n
     """B_w fitted `plan.final_behavior_updates` more times against the final world model, frozen,
     at the final weights. Measured on the 110-min run: its actor, which had learned while the model
     moved under it, stopped 12-14 m into the urban train route in 4 of 4 trials; after 300 such
-    updates (measured offline, on 250 of its episodes) it passed that gap in 4 of 4 (52 m, then a
+    updates (measured offline, on 250 of its episodes: benchmarks/rider_actor_refit.py) it passed that gap in 4 of 4 (52 m, then a
     lamp or stuck)."""
     done = 0
     bar = Progress(TextColumn("[bold]rider[/] final behaviour fit"), BarColumn(), TimeElapsedColumn(),
                    disable=not progress)
     with bar:
         task_id = bar.add_task("final", total=plan.final_behavior_updates)
-        while done < plan.final_behavior_updates:
-            step = replace(plan, behavior_updates=min(50, plan.final_behavior_updates - done))
-            done += len(learner.fit_behavior(buffer, step, FINAL_WEIGHTS, rng))
+        while done < plan.final_behavior_updates:  # in chunks, so the bar moves
+            chunk = min(50, plan.final_behavior_updates - done)
+            done += len(learner.fit_behavior(buffer, plan, FINAL_WEIGHTS, rng, updates=chunk))
             bar.update(task_id, completed=done)
 
 
@@ -362,15 +363,3 @@ def _log_row(episode: int, rec, round_index: int, weights, wm_rows, ac_rows, buf
         "action_entropy": _mean(ac_rows, "action_entropy"), "replay_frames": buffer.steps,
         "wall_minutes": round(minutes, 3),
     }
-
-
-def main() -> None:  # python -m rider_bench.methods.rider.trainer [budget [resume-checkpoint [--reset-actor]]]
-    import sys
-
-    args = [a for a in sys.argv[1:] if a != "--reset-actor"]
-    budget = args[0] if args else "full"
-    train(budget=budget, resume=Path(args[1]) if len(args) > 1 else None, reset_actor="--reset-actor" in sys.argv)
-
-
-if __name__ == "__main__":
-    main()

@@ -8,7 +8,8 @@ Run: .venv/bin/python benchmarks/rider_actor_refit.py [--checkpoint methods/chec
          [--fresh] [--updates 300] [--set actor_entropy=3e-3 ...] [--save OUT.pt]
          [--trials 4 --world urban --section train]
 
-It prints, before and after the refit, on 20 replay episodes (drawn from the same folder): the actor's mean speed command
+It prints, before and after the refit, on 20 replay episodes (drawn from the same folder): the
+actor's mean speed command
 (mean, median, share under 0.5 m/s), its pre-tanh speed mean and std, and the discounted
 imagined return of its mean policy and of constant commands in its own model
 (`diagnostics.policy_comparison`); with --trials, the refitted actor then drives that many trials

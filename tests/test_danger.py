@@ -62,7 +62,8 @@ def test_footprint_distance_is_measured_from_the_body_not_the_centre():
 def test_time_to_collision_of_a_parked_car_two_metres_ahead_is_distance_over_speed():
     car = box(HALF_LENGTH + 2.0 + 2.25, 0.0, 4.5, 1.8, kind="car")  # 2 m from the bumper
     for v in (1.0, 2.0):
-        assert time_to_collision(scene(car), 0.0, 0.0, 0.0, v, 0.0, horizon=3.0) == pytest.approx(2.0 / v, abs=0.11)
+        ttc = time_to_collision(scene(car), 0.0, 0.0, 0.0, v, 0.0, horizon=3.0)
+        assert ttc == pytest.approx(2.0 / v, abs=0.11)
     assert time_to_collision(scene(car), 0.0, 0.0, 0.0, 0.0, 0.0, horizon=3.0) == 3.0  # standing still
     # Turning away on a tight arc misses it.
     assert time_to_collision(scene(car), 0.0, 0.0, 0.0, 1.0, 1.5, horizon=3.0) == 3.0

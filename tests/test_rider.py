@@ -291,5 +291,6 @@ def test_stop_diagnosis_scores_every_command_from_the_shipped_checkpoint():
     report = score_frames(planner, rec, frames)
     assert report["frames"] == rec.length and report["stopped_frames"] == 5
     assert set(report["commands"]) == set(COMMANDS)
-    assert all(np.isfinite(v["return"]) and 0.0 <= v["p_fail_after_8"] <= 1.0 for v in report["commands"].values())
+    assert all(np.isfinite(v["return"]) and 0.0 <= v["p_fail_after_8"] <= 1.0
+               for v in report["commands"].values())
     assert len(report["actor_mean_normalised"]) == 2

@@ -278,7 +278,8 @@ def _check_semantics(spec: WorldSpec, where: str) -> None:
         fail("resolution_m", f"expected 0.1..2.0, got {spec.resolution_m}")
     cols, rows = (round(s / spec.resolution_m) for s in spec.size_m)
     if cols * rows > MAX_GRID_CELLS:
-        fail("size_m", f"{list(spec.size_m)} m at resolution_m {spec.resolution_m} is a grid of {cols} x {rows} "
+        fail("size_m", f"{list(spec.size_m)} m at resolution_m {spec.resolution_m} is a grid of "
+             f"{cols} x {rows} "
              f"cells, over the limit of {MAX_GRID_CELLS:,} cells (e.g. 1000 x 1000 m at 0.5 m)")
     for needed in ("train", "eval"):
         if needed not in spec.sections:

@@ -16,9 +16,9 @@ CHECKPOINT_FORMAT = 2  # bump when the saved layout or the network shapes change
 ACTOR_GRADIENTS = ("dynamics", "reinforce")
 # Fields that fix the networks' shapes or what their outputs mean: a checkpoint keeps its own.
 SHAPE_FIELDS = ("latent_dim", "min_std", "max_std", "image_channels", "elevation_channels", "embed_dim",
-                "state_hidden", "depth_range", "elevation_scale", "gru_hidden", "head_hidden", "clearance_cap",
-                "failure_horizon", "ttc_cap", "actor_hidden", "critic_hidden", "max_speed", "max_omega",
-                "reverse_fraction", "model_hz", "goal_feature_range")
+                "state_hidden", "depth_range", "elevation_scale", "gru_hidden", "head_hidden",
+                "clearance_cap", "failure_horizon", "ttc_cap", "actor_hidden", "critic_hidden", "max_speed",
+                "max_omega", "reverse_fraction", "model_hz", "goal_feature_range")
 
 
 @dataclass(frozen=True)

@@ -29,7 +29,8 @@ from .losses import SequenceBatch
 FAILURE_STATES = ("collision", "flip", "water")  # reasons that make the state itself a failure
 DANGER_CLEARANCE = 2.0  # metres of footprint sweep ahead under which a frame counts as an approach
 FRAME_KEYS = ("rgb", "depth", "elevation", "known", "state", "waypoint")
-LABEL_KEYS = ("action", "motion", "motion_mask", "clearance", "obstacle", "failure", "contact", "ttc", "speed")
+LABEL_KEYS = ("action", "motion", "motion_mask", "clearance", "obstacle", "failure", "contact", "ttc",
+              "speed")
 
 
 @dataclass
@@ -130,8 +131,8 @@ class NoisyExpertPolicy:
 class NearMissPolicy:
     """Drives at an obstacle near the route and, at a random gap from the bumper, brakes, swerves
     or (one time in four) does not react, then picks the next obstacle ahead: approaches that end
-    well and ones that end in contact, the data D_v needs to foresee a collision. Privileged (reads the true obstacles, like the
-    expert); collection only."""
+    well and ones that end in contact, the data D_v needs to foresee a collision. Privileged
+    (reads the true obstacles, like the expert); collection only."""
 
     name = "near_miss"
 
@@ -173,7 +174,8 @@ class NearMissPolicy:
     def act(self, obs: Observation) -> Action:
         task = self._task
         assert task is not None
-        x, y, yaw = float(obs.state.position[0]), float(obs.state.position[1]), float(obs.state.orientation[2])
+        x, y = float(obs.state.position[0]), float(obs.state.position[1])
+        yaw = float(obs.state.orientation[2])
         if self._target < 0:
             if int(obs.time * 2) % 4 == 0:  # look for an obstacle to approach every 2 s
                 self._target = self._next_target(x, y, yaw)

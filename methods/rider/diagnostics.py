@@ -169,11 +169,14 @@ def collision_foresight(nets: RiderNetworks, crashes: list[EpisodeRecord],
                 a = action[t:t + 1] if command is None else torch.tensor([command])
                 value[name] = _imagined_return(nets, z[t:t + 1], wp, a, weights)
                 returns[name].append(value[name])
-            ranked_safer.append(max(value["brake"], value["swerve_left"], value["swerve_right"]) > value["drive_on"])
+            safest_other = max(value["brake"], value["swerve_left"], value["swerve_right"])
+            ranked_safer.append(safest_other > value["drive_on"])
     n = len(hits[4])
     return {"collisions": n,
-            "p_fail_at_contact_from_k_before": {k: float(np.mean(v)) if v else float("nan") for k, v in hits.items()},
-            "share_p_fail_over_half_from_k_before": {k: float(np.mean(np.array(v) > 0.5)) if v else float("nan")
+            "p_fail_at_contact_from_k_before": {k: float(np.mean(v)) if v else float("nan")
+                                                for k, v in hits.items()},
+            "share_p_fail_over_half_from_k_before": {k: float(np.mean(np.array(v) > 0.5))
+                                                     if v else float("nan")
                                                      for k, v in hits.items()},
             "share_p_fail_over_half_from_4_to_6_before": float(np.mean(
                 np.array(hits[4] + hits[5] + hits[6]) > 0.5)) if n else float("nan"),

@@ -63,7 +63,8 @@ def _head_losses(model: WorldModel, z: torch.Tensor, batch: SequenceBatch, sl: s
     mask = batch.motion_mask[:, sl]
     denom = mask.sum().clamp_min(1.0)
     motion = ((motion_pred - batch.motion[:, sl]).pow(2).sum(-1) * mask).sum() / denom
-    ttc = ((model.heads.time_to_collision(z, batch.action[:, sl]) - batch.ttc[:, sl]).pow(2) * mask).sum() / denom
+    ttc_error = model.heads.time_to_collision(z, batch.action[:, sl]) - batch.ttc[:, sl]
+    ttc = (ttc_error.pow(2) * mask).sum() / denom
     return {
         "motion": motion,
         "clearance": F.mse_loss(out.clearance, clear_target) * 8.0,
@@ -114,7 +115,8 @@ def world_model_losses(model: WorldModel, batch: SequenceBatch, cfg: RiderConfig
     weights = {"motion": cfg.motion_weight, "clearance": cfg.clearance_weight,
                "obstacle": cfg.obstacle_weight, "continuation": cfg.continuation_weight,
                "speed": cfg.speed_weight, "ttc": cfg.ttc_weight}
-    head_total = sum(weights[k] * (heads_post[k] + cfg.open_loop_head_weight * heads_open[k]) for k in weights)
+    head_total = sum(weights[k] * (heads_post[k] + cfg.open_loop_head_weight * heads_open[k])
+                     for k in weights)
     kl_total = kl_scale * cfg.kl_weight * (kl_one + cfg.overshoot_weight * kl_open)
     total = kl_total - cfg.entropy_weight * entropy + head_total
     with torch.no_grad():

@@ -61,7 +61,8 @@ def step_reward(waypoint: torch.Tensor, next_waypoint: torch.Tensor, next_heads:
     # odds by w; undo that here so the failure penalty uses calibrated probabilities (measured:
     # without this the actor learned to stand still, every move looking ~20x too risky).
     cont = torch.sigmoid(next_heads.continuation_logit + math.log(cfg.continuation_pos_weight))
-    reward = weights[0] * r_goal + weights[1] * r_align + weights[2] * r_obs - failure_cost(weights, cfg) * (1.0 - cont)
+    reward = (weights[0] * r_goal + weights[1] * r_align + weights[2] * r_obs
+              - failure_cost(weights, cfg) * (1.0 - cont))
     return reward, {"r_goal": r_goal, "r_align": r_align, "r_obs": r_obs, "continuation": cont}
 
 

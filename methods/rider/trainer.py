@@ -185,7 +185,8 @@ def episode_folder(out: Path) -> Path:
 
 
 def train(world: str | World = "urban", section: str = "train", budget: str = "full", out: Path | None = None,
-          seed: int = 0, progress: bool = True, resume: Path | None = None, reset_actor: bool = False) -> Path:
+          seed: int = 0, progress: bool = True, resume: Path | None = None,
+          reset_actor: bool = False) -> Path:
     """Train RIDER; returns the checkpoint path. `budget`: "quick" (tests) or "full" (shipped).
 
     `reset_actor` (with `resume`): start the actor afresh, keeping the world model and critic
@@ -201,7 +202,7 @@ def train(world: str | World = "urban", section: str = "train", budget: str = "f
     rng = np.random.default_rng(seed + (1 if resume else 0))
     gen = torch.Generator().manual_seed(seed + (1 if resume else 0))
     nets = load_checkpoint(resume) if resume else RiderNetworks.create(cfg, seed)
-    if resume:  # the checkpoint's shapes, the code's training settings (RiderConfig.with_training_settings_of)
+    if resume:  # the checkpoint's shapes, the code's settings (RiderConfig.with_training_settings_of)
         nets.cfg = nets.cfg.with_training_settings_of(cfg)
     cfg = nets.cfg
     if resume and reset_actor:
@@ -226,7 +227,8 @@ def train(world: str | World = "urban", section: str = "train", budget: str = "f
         if resume:  # the replay comes back from the folder; those episodes are already logged
             for rec in source.poll():
                 buffer.add(rec)
-        proc = start_background(world, section, cfg, plan.route_length, plan.episode_seconds, folder, out, seed)
+        proc = start_background(world, section, cfg, plan.route_length, plan.episode_seconds, folder, out,
+                                seed)
     else:
         collector = Collector(train_world, cfg, plan.route_length, rng)
         policies = make_policies(collector, train_world, rng)
@@ -266,7 +268,8 @@ def train(world: str | World = "urban", section: str = "train", budget: str = "f
                 for rec in records:
                     buffer.add(rec)
                     frames_seen += rec.length
-                enough = buffer.steps >= plan.min_frames and any(e.length >= cfg.window for e in buffer.episodes)
+                enough = (buffer.steps >= plan.min_frames
+                          and any(e.length >= cfg.window for e in buffer.episodes))
                 wm_rows: list[dict] = []
                 ac_rows: list[dict] = []
                 if enough:
@@ -278,8 +281,8 @@ def train(world: str | World = "urban", section: str = "train", budget: str = "f
                         behavior_updates += len(ac_rows)
                 minutes = prior_minutes + (time.perf_counter() - start) / 60.0
                 for i, rec in enumerate(records):
-                    writer.writerow(_log_row(episodes + i, rec, round_index, weights, wm_rows, ac_rows, buffer,
-                                             minutes))
+                    writer.writerow(_log_row(episodes + i, rec, round_index, weights, wm_rows, ac_rows,
+                                             buffer, minutes))
                 episodes += len(records)
                 log_file.flush()
                 if enough:
@@ -292,13 +295,15 @@ def train(world: str | World = "urban", section: str = "train", budget: str = "f
                                  and behavior_updates >= plan.actor_ready,
                                  "actor_reset_at_minute": done_before.get("actor_reset_at_minute")}
                     save_checkpoint(nets, out)
-                    status = (f"round {round_index + 1} ep {episodes} frames {frames_seen} wm {learner.model_updates} "
+                    status = (f"round {round_index + 1} ep {episodes} frames {frames_seen} "
+                              f"wm {learner.model_updates} "
                               f"ac {behavior_updates} kl {_mean(wm_rows, 'kl_raw'):.2f} "
                               f"R~ {_mean(ac_rows, 'imagined_return'):.2f}")
                 else:
                     status = f"waiting for data: {buffer.steps} of {plan.min_frames} frames"
                     time.sleep(2.0)
-                bar.update(task_id, completed=min(minutes * 60.0, plan.max_minutes * 60.0), description=status)
+                bar.update(task_id, completed=min(minutes * 60.0, plan.max_minutes * 60.0),
+                           description=status)
                 if minutes >= plan.max_minutes:
                     break
     finally:
@@ -306,7 +311,8 @@ def train(world: str | World = "urban", section: str = "train", budget: str = "f
             stop_background(proc, folder)
         if collector is not None:
             collector.close()
-    if plan.final_behavior_updates and behavior_minute is not None and not nets.meta.get("final_behavior_updates"):
+    final_fit_due = plan.final_behavior_updates and not nets.meta.get("final_behavior_updates")
+    if final_fit_due and behavior_minute is not None:
         _final_behavior(learner, buffer, plan, rng, progress)
         nets.meta = {**nets.meta, "final_behavior_updates": plan.final_behavior_updates}
         save_checkpoint(nets, out)
@@ -323,8 +329,8 @@ def _final_behavior(learner: Learner, buffer: ReplayBuffer, plan: Budget, rng: n
     """B_w fitted `plan.final_behavior_updates` more times against the final world model, frozen,
     at the final weights. Measured on the 110-min run: its actor, which had learned while the model
     moved under it, stopped 12-14 m into the urban train route in 4 of 4 trials; after 300 such
-    updates (measured offline, on 250 of its episodes: benchmarks/rider_actor_refit.py) it passed that gap in 4 of 4 (52 m, then a
-    lamp or stuck)."""
+    updates (measured offline, on 250 of its episodes: benchmarks/rider_actor_refit.py) it passed
+    that gap in 4 of 4 (52 m, then a lamp or stuck)."""
     done = 0
     bar = Progress(TextColumn("[bold]rider[/] final behaviour fit"), BarColumn(), TimeElapsedColumn(),
                    disable=not progress)

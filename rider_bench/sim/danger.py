@@ -107,7 +107,8 @@ def wedge_clearance(obstacles: ObstacleSet, x: float, y: float, yaw: float,
 
 
 def _ray_box(ox, oy, dx, dy, hx, hy) -> np.ndarray:
-    """Entry distance of 2-D rays into axis-aligned boxes of half extents (hx, hy); 0 inside, inf on a miss."""
+    """Entry distance of 2-D rays into axis-aligned boxes of half extents (hx, hy); 0 inside, inf on
+    a miss."""
     with np.errstate(divide="ignore", invalid="ignore"):
         inv_x = 1.0 / np.where(np.abs(dx) < 1e-12, 1e-12, dx)
         inv_y = 1.0 / np.where(np.abs(dy) < 1e-12, 1e-12, dy)

@@ -26,6 +26,10 @@ Rates: by default a frame arrives on every control tick (obs_hz == control_hz). 
 ``obs_hz`` the env repeats the last observation on ticks without a new frame, which is what a
 memoryless policy sees when it runs faster than its sensors.
 
+Routes: each reset drives the section's route, a random stretch of it (``segment_length``), or
+with ``route_sampling="map"`` a fresh random route across the whole section (RIDER's collection
+sampler, :mod:`rider_bench.privileged_routes`; privileged ground truth, for training only).
+
 ``import rider_bench.gym_env`` registers ``RiderBench/Urban-v0`` and ``RiderBench/Marsh-v0``
 (``section="train"`` unless the caller passes another).
 """
@@ -39,7 +43,6 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from rider_bench.geometry import Polyline
 from rider_bench.planner import CAMERA_SHAPE, ELEVATION_SHAPE, STATE_DIM, Action, Observation, Task
 from rider_bench.rewards import FINAL_WEIGHTS, reward_terms
 from rider_bench.sim.sensors import SensorConfig
@@ -54,7 +57,12 @@ IMAGE_MODES = ("rgbd", "separate")
 # Reasons that end an episode by the agent's own doing (terminated); "timeout" is a time limit
 # (truncated). The harness-only reasons never occur here because no planner is being timed.
 TRUNCATING_REASONS = ("timeout",)
-RESET_OPTION_KEYS = ("world", "section", "route_length", "segment_length", "obs_hz", "control_hz")
+RESET_OPTION_KEYS = ("world", "section", "route_length", "segment_length", "route_sampling", "obs_hz",
+                     "control_hz")
+# "segment": the section's own route (or a random stretch of it); "map": a fresh random route across
+# the whole section per reset, the sampler RIDER's collection uses (rider_bench.privileged_routes).
+ROUTE_SAMPLING = ("segment", "map")
+MAP_ROUTE_LENGTH_M = 50.0  # "map" without segment_length: RIDER's full-budget collection route length
 
 
 def observation_space(image_mode: str = "rgbd") -> spaces.Dict:
@@ -113,34 +121,6 @@ class ActionScaling:
         return Action(v=float(v), omega=float(a[1] * self.max_omega))
 
 
-@dataclass(frozen=True)
-class RouteSegment:
-    """Which part of a route an episode drives: waypoints `first`..`last` (inclusive)."""
-
-    first: int
-    last: int
-
-
-# sample_segment and world_for_segment are kept for RIDER's collection until it cuts its
-# stretches with World.random_stretch / World.stretch (the env itself no longer uses them).
-def sample_segment(route: np.ndarray, length: float, rng: np.random.Generator) -> RouteSegment:
-    """A random run of consecutive waypoints covering about `length` metres (at least one leg)."""
-    seg = np.linalg.norm(np.diff(route, axis=0), axis=1)
-    cum = np.concatenate([[0.0], np.cumsum(seg)])
-    # Starts from which `length` metres of route remain; if none, start at the beginning.
-    starts = np.flatnonzero(cum[-1] - cum[:-1] >= length)
-    first = int(rng.choice(starts)) if starts.size else 0
-    last = int(np.searchsorted(cum, cum[first] + length))
-    return RouteSegment(first, min(max(last, first + 1), len(route) - 1))
-
-
-def world_for_segment(world: World, segment: RouteSegment) -> World:
-    """`world.stretch` from waypoint `segment.first` to `segment.last` (its clearance rule may move
-    either end a little along the route)."""
-    cum = Polyline(world.route).cum
-    return world.stretch(float(cum[segment.first]), float(cum[segment.last] - cum[segment.first]))
-
-
 def _load_world(world: str | World, section: str, route_length: float | None) -> World:
     if isinstance(world, World):
         return world.stretch(0.0, route_length) if route_length is not None else world
@@ -156,9 +136,16 @@ class RiderNavEnv(gym.Env):
         world: world name ("urban", "marsh"), a spec path, or a ready :class:`World`.
         section: "train" or "eval" section of the world spec.
         route_length: cut the route after this many metres (``World.truncated``).
-        segment_length: if set, each reset drives a random ~this-metre stretch of the route
-            (``World.random_stretch``: a start anywhere along it, facing along it), so training
-            sees the whole route.
+        segment_length: metres of route per episode. With ``route_sampling="segment"``, if set,
+            each reset drives a random ~this-metre stretch of the route (``World.random_stretch``:
+            a start anywhere along it, facing along it); unset, the whole route.
+            With ``"map"``, the scale of each random route (goal 0.6-1.15 x this away in a
+            straight line; ``MAP_ROUTE_LENGTH_M`` when unset).
+        route_sampling: "segment" (default: the section's own route, as above) or "map": each
+            reset drives a fresh random route across the whole section
+            (:class:`rider_bench.privileged_routes.RouteSampler`, RIDER's collection sampler: a
+            start on free ground anywhere, the privileged A* path to the goal). Training only:
+            the routes come from ground truth.
         obs_hz, control_hz: rates (default: those of `config`).
         config: the episode configuration (failures, limits, time limit).
         reward_weights: (lambda_1, lambda_2, lambda_3) of eq. (2); default the final stage.
@@ -175,6 +162,7 @@ class RiderNavEnv(gym.Env):
         section: str = "train",
         route_length: float | None = None,
         segment_length: float | None = None,
+        route_sampling: str = "segment",
         obs_hz: float | None = None,
         control_hz: float | None = None,
         config: EpisodeConfig | None = None,
@@ -185,6 +173,7 @@ class RiderNavEnv(gym.Env):
         failure_penalty: float = 0.0,
     ) -> None:
         super().__init__()
+        _check_route_sampling(route_sampling)
         self.observation_space = observation_space(image_mode)
         self.action_space = spaces.Box(-1.0, 1.0, (2,), np.float32)
         self.image_mode = image_mode
@@ -195,7 +184,8 @@ class RiderNavEnv(gym.Env):
         self._base_config = config if config is not None else EpisodeConfig()
         self._settings: dict[str, Any] = {
             "world": world, "section": section, "route_length": route_length,
-            "segment_length": segment_length, "obs_hz": obs_hz, "control_hz": control_hz,
+            "segment_length": segment_length, "route_sampling": route_sampling,
+            "obs_hz": obs_hz, "control_hz": control_hz,
         }
         self._world: World | None = None  # loaded lazily, reloaded when a reset option changes it
         self._episode: Any = None
@@ -204,6 +194,7 @@ class RiderNavEnv(gym.Env):
         self._last_obs: dict[str, np.ndarray] | None = None
         self._prev_remaining = 0.0
         self._scaling: ActionScaling | None = None
+        self._sampler: Any = None  # RouteSampler for "map", built once per world and route length
 
     # -- configuration -------------------------------------------------------------------------
     @property
@@ -233,6 +224,8 @@ class RiderNavEnv(gym.Env):
         unknown = sorted(set(options) - set(RESET_OPTION_KEYS))
         if unknown:
             raise ValueError(f"unknown reset option(s) {unknown}; known: {list(RESET_OPTION_KEYS)}")
+        if "route_sampling" in options:
+            _check_route_sampling(options["route_sampling"])
         world_keys = ("world", "section", "route_length")
         if any(k in options and options[k] != self._settings[k] for k in world_keys):
             self._world = None
@@ -245,11 +238,9 @@ class RiderNavEnv(gym.Env):
         base = self.world
         episode = self._episode_for(base)
         trial_seed = int(self.np_random.integers(0, 2**31 - 1))
-        segment_length = self._settings["segment_length"]
-        # The scene (terrain, obstacles) is the same for every stretch, so the episode's PyBullet
+        # The scene (terrain, obstacles) is the same for every route, so the episode's PyBullet
         # world is kept and only the route it reads at reset is swapped.
-        episode.world = base if segment_length is None else base.random_stretch(float(segment_length),
-                                                                                self.np_random)
+        episode.world = self._route_world(base)
         task, first = episode.reset(seed=trial_seed)
         start = episode.privileged()
         self._task = task
@@ -259,6 +250,23 @@ class RiderNavEnv(gym.Env):
         info = {"trial_seed": trial_seed, "route_length": float(episode.world.route_length),
                 "route_remaining": self._prev_remaining}
         return copy_observation(self._last_obs), info
+
+    def _route_world(self, base: World) -> World:
+        """`base` with this episode's route, drawn from the env's generator (after the trial seed)."""
+        length = self._settings["segment_length"]
+        if self._settings["route_sampling"] == "map":
+            return self._sampler_for(base, MAP_ROUTE_LENGTH_M if length is None else float(length)).sample(
+                self.np_random)
+        return base if length is None else base.random_stretch(float(length), self.np_random)
+
+    def _sampler_for(self, world: World, route_length: float) -> Any:
+        """The route sampler for `world`, built once (its planning grid takes about a second)."""
+        from rider_bench.privileged_routes import RouteSampler
+
+        s = self._sampler
+        if s is None or s.world is not world or s.route_length != route_length:
+            self._sampler = RouteSampler(world, route_length, self.np_random)
+        return self._sampler
 
     def _episode_for(self, world: World) -> Any:
         """The episode for `world`, built once (building a PyBullet scene takes seconds)."""
@@ -304,6 +312,11 @@ class RiderNavEnv(gym.Env):
         if self._episode is not None:
             self._episode.close()
             self._episode = None
+
+
+def _check_route_sampling(value: str) -> None:
+    if value not in ROUTE_SAMPLING:
+        raise ValueError(f"route_sampling must be one of {ROUTE_SAMPLING}, got {value!r}")
 
 
 ENV_IDS = {"RiderBench/Urban-v0": "urban", "RiderBench/Marsh-v0": "marsh"}

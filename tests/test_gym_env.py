@@ -13,17 +13,34 @@ from gymnasium.utils.env_checker import check_env as gym_check_env
 from stable_baselines3.common.env_checker import check_env as sb3_check_env
 
 from rider_bench.errors import UserError
-from rider_bench.gym_env import ActionScaling, RiderNavEnv, sample_segment, world_for_segment
+from rider_bench.geometry import Polyline
+from rider_bench.gym_env import ActionScaling, RiderNavEnv
 from rider_bench.methods.sb3.planner import SB3PPOPlanner
 from rider_bench.methods.sb3.training import BUDGETS, train_ppo
+from rider_bench.privileged_routes import START_CLEARANCE, RouteSampler, sample_segment, world_for_segment
 from rider_bench.rewards import FINAL_WEIGHTS
 from rider_bench.sim.episode import run_trial
 from rider_bench.trial import REASONS, EpisodeConfig
 from rider_bench.worlds.testing import flat_world
+from rider_bench.worlds.world import Obstacle
 
 
 def small_env(**kwargs) -> RiderNavEnv:
     return RiderNavEnv(world=flat_world(route_length=12.0), section="eval", **kwargs)
+
+
+def tree_world():
+    """40 x 30 m of concrete with six trees, its own route along y = 0."""
+    trees = tuple(Obstacle("tree", "cylinder", x, y, 0.0, (0.3, 0.3, 5.0), (0.3, 0.2, 0.1))
+                  for x in (5.0, 15.0, 25.0) for y in (-5.0, 5.0))
+    return flat_world(30.0, obstacles=trees, width=30.0)
+
+
+def rng_after_trial_seed(seed: int) -> np.random.Generator:
+    """The env's generator after reset(seed) has drawn the trial seed (the route is drawn next)."""
+    rng = gym.utils.seeding.np_random(seed)[0]
+    rng.integers(0, 2**31 - 1)
+    return rng
 
 
 def test_gymnasium_env_checker_passes():
@@ -161,6 +178,64 @@ def test_random_stretches_start_along_the_route_in_one_scene():
         assert info["route_remaining"] == pytest.approx(10.0, abs=1.0)
     assert len(starts) >= 2 and all(0 <= s <= 30 for s in starts)
     env.close()
+
+
+def test_map_sampling_drives_a_fresh_route_across_the_section_each_reset():
+    world = tree_world()
+    env = RiderNavEnv(world=world, section="eval", route_sampling="map", segment_length=15.0)
+    x0, x1, y0, y1 = world.extent
+    starts = []
+    for seed in range(6):
+        _, info = env.reset(seed=seed)
+        task = env.task
+        route = task.waypoints
+        starts.append(route[0])
+        assert task.ground_truth.heights is world.heights  # the same section and scene
+        assert np.all((route[:, 0] >= x0) & (route[:, 0] <= x1) & (route[:, 1] >= y0) & (route[:, 1] <= y1))
+        assert world.obstacle_clearance(route[:1])[0] >= START_CLEARANCE - 0.5  # the 0.5 m planning cell
+        assert np.all(np.abs(task.start_pose[:2] - route[0]) <= 0.5 + 1e-9)  # start jitter only
+        assert 0.6 * 15.0 - 0.5 <= np.hypot(*(route[-1] - route[0])) <= 1.15 * 15.0 + 0.5
+        assert info["route_length"] == pytest.approx(Polyline(route).length)
+    starts = np.array(starts)
+    assert len({tuple(np.round(s, 1)) for s in starts}) == 6  # a fresh route at every reset
+    assert np.ptp(starts[:, 1]) > 3.0  # not on the section's own route (y = 0), as a stretch would be
+    env.close()
+
+
+def test_map_sampling_is_riders_sampler_drawn_from_the_seeded_generator():
+    world = tree_world()
+    env = RiderNavEnv(world=world, section="eval", segment_length=15.0)
+    env.reset(seed=3, options={"route_sampling": "map"})  # a reset option too
+    first = env.task.waypoints
+    env.reset(seed=3)
+    np.testing.assert_array_equal(env.task.waypoints, first)
+    expected = RouteSampler(world, 15.0, np.random.default_rng(0)).sample(rng_after_trial_seed(3))
+    np.testing.assert_array_equal(first, expected.route)
+    with pytest.raises(ValueError, match="route_sampling"):
+        env.reset(options={"route_sampling": "everywhere"})
+    env.close()
+
+
+def test_default_route_sampling_is_unchanged():
+    world = flat_world(route_length=40.0)
+    env = RiderNavEnv(world=world, section="eval", segment_length=10.0)
+    assert env._settings["route_sampling"] == "segment"
+    for seed in (0, 5):
+        env.reset(seed=seed)
+        np.testing.assert_array_equal(env.task.waypoints,
+                                      world.random_stretch(10.0, rng_after_trial_seed(seed)).route)
+    env.reset(seed=1, options={"segment_length": None})
+    np.testing.assert_array_equal(env.task.waypoints, world.route)
+    env.close()
+
+
+def test_full_budget_trains_on_riders_whole_map_routes_and_quick_stays_small():
+    from rider_bench.methods.rider.config import BUDGETS as RIDER_BUDGETS
+
+    full, quick = BUDGETS["full"], BUDGETS["quick"]
+    assert full.route_sampling == "map" and full.segment_length == RIDER_BUDGETS["full"].route_length
+    assert full.n_envs == 1  # one core: the other trains RIDER
+    assert quick.route_sampling == "segment" and quick.total_timesteps <= 64
 
 
 @pytest.fixture(scope="module")

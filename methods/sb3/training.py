@@ -1,6 +1,7 @@
 """Training the `sb3-ppo` agent: PPO (stable-baselines3) on :class:`rider_bench.gym_env.RiderNavEnv`
-over random stretches of the urban *train* route, with a wall-clock budget and periodic checkpoints
-(policy.py's safe format, which planner.py loads).
+over fresh random routes across the whole urban *train* section (the sampler RIDER's collection
+uses, so both learners see the same map coverage), with a wall-clock budget and periodic
+checkpoints (policy.py's safe format, which planner.py loads).
 """
 
 from __future__ import annotations
@@ -43,7 +44,10 @@ class TrainBudget:
     gamma: float = 0.99
     gae_lambda: float = 0.95
     ent_coef: float = 0.0
-    segment_length: float | None = 80.0  # metres of route per training episode
+    # Which routes episodes drive (RiderNavEnv's route_sampling): "segment", a random stretch of the
+    # section's one route; "map", a fresh random route across the whole section.
+    route_sampling: str = "segment"
+    segment_length: float | None = 80.0  # metres of route per training episode (the route's scale for "map")
     checkpoint_every_s: float = 120.0
     goal_bonus: float = 10.0  # terminal terms added to eq. (2) for training (not in the paper)
     failure_penalty: float = 10.0
@@ -53,8 +57,10 @@ class TrainBudget:
 BUDGETS: dict[str, TrainBudget] = {
     "quick": TrainBudget(total_timesteps=64, wall_clock_s=120.0, n_steps=32, batch_size=32, n_epochs=1,
                          segment_length=30.0, checkpoint_every_s=1e9),
-    # 0.1-0.2 s per env step on the shared 2-core sandbox: an hour gives some 20-40k steps.
-    "full": TrainBudget(total_timesteps=300_000, wall_clock_s=60 * 60.0, n_envs=2),
+    # Routes like RIDER's full collection (random across the map, scale 50 m), one env in one
+    # process: the sandbox's other core trains RIDER. The wall clock ends the run, not the steps.
+    "full": TrainBudget(total_timesteps=300_000, wall_clock_s=60 * 60.0, n_envs=1, route_sampling="map",
+                        segment_length=50.0),
 }
 
 
@@ -131,8 +137,8 @@ class TrainingMonitor(BaseCallback):
 
 def make_training_env(world: str | World, section: str, budget: TrainBudget) -> RiderNavEnv:
     return RiderNavEnv(world=world, section=section, segment_length=budget.segment_length,
-                       v_range=budget.v_range, goal_bonus=budget.goal_bonus,
-                       failure_penalty=budget.failure_penalty)
+                       route_sampling=budget.route_sampling, v_range=budget.v_range,
+                       goal_bonus=budget.goal_bonus, failure_penalty=budget.failure_penalty)
 
 
 def _monitored_env(world: str | World, section: str, budget: TrainBudget) -> Any:

@@ -56,6 +56,13 @@ class RewardHeads(nn.Module):
             speed=self.speed(z).squeeze(-1),
         )
 
+    def reward_heads(self, z: torch.Tensor) -> HeadOutputs:
+        """Only what eq. (2) reads (obstacle, continuation; clearance and speed left empty): the
+        rehearsals of planning at execution, where every head call is latency."""
+        empty = z.new_empty(0)
+        return HeadOutputs(clearance=empty, obstacle=-F.softplus(self.obstacle(z)).squeeze(-1),
+                           continuation_logit=self.continuation(z).squeeze(-1), speed=empty)
+
     def motion_step(self, z: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
         """(..., 3) normalised displacement (dx, dy in max_speed*dt units, dyaw in max_omega*dt)."""
         return self.motion(torch.cat([z, action], dim=-1))

@@ -61,6 +61,13 @@ class RiderPlanner:
             return self.cfg.max_speed, self.cfg.max_omega
         return min(task.max_speed, self.cfg.max_speed), min(task.max_omega, self.cfg.max_omega)
 
+    def _normalised_action(self, obs: Observation | None) -> torch.Tensor:
+        """(1, 2) normalised (v, omega) for the current latent: the actor's mean. `obs` says
+        whether a frame has just arrived (a subclass may plan only then)."""
+        del obs
+        goal = goal_features(self._waypoint, self.cfg.goal_feature_range)
+        return self.nets.actor.mode(self._z, goal)
+
     @torch.inference_mode()
     def act(self, obs: Observation | None) -> Action:
         model, cfg = self.nets.model, self.cfg
@@ -81,8 +88,7 @@ class RiderPlanner:
                 self._waypoint = move_waypoint(self._waypoint, model.displacement(self._z, self._last))
                 self._z = model.dynamics(self._z, self._last).mean
                 self._pending -= self._model_dt
-        goal = goal_features(self._waypoint, cfg.goal_feature_range)
-        action = self.nets.actor.mode(self._z, goal)[0]
+        action = self._normalised_action(obs)[0]
         v_max, w_max = self._limits()
         v, omega = scale_action(action, cfg.max_speed, cfg.max_omega, cfg.reverse_fraction).tolist()
         v = float(np.clip(v, -cfg.reverse_fraction * v_max, v_max))

@@ -1,0 +1,99 @@
+"""Plans chosen by emulated rehearsal at execution: `rider-select`.
+
+The paper executes a^{t:t+H} ~ B_w(z^t, g) directly. Here, once per model step when a frame
+arrives, the actor's own plan (its mean, closed-loop in the model) and a fixed set of candidate
+plans (a command held for 0.4 s or the whole horizon, then the actor) are each rolled H steps
+through the frozen D_v and scored by the same eq. (2) return the actor was trained on
+(continuation as the discount, the critic's value at the end); the best one runs until the
+next plan. Same checkpoint, same networks, nothing trained here: it asks whether the
+learned model, used to plan, drives better than its actor (measured in `docs/rider.md`; the
+stop diagnosis found the model rating "drive on" far above the actor's "stop").
+"""
+
+from __future__ import annotations
+
+import torch
+
+from rider_bench.planner import Observation
+from rider_bench.rewards import FINAL_WEIGHTS
+
+from .behavior import Actor, Critic
+from .config import RiderConfig
+from .features import goal_features
+from .planner import RiderPlanner
+from .rehearsal import step_reward
+from .world_model import WorldModel, move_waypoint
+
+# Normalised (v, omega) of the candidate commands: v = -1 stands still, 1 is full speed.
+SPEEDS = (-1.0, -0.5, 0.0, 0.5, 1.0)
+TURNS = (-1.0, -0.5, -0.2, 0.0, 0.2, 0.5, 1.0)
+# Model steps a candidate command is held before the actor takes over: a short manoeuvre then
+# the actor (0.4 s at 7.5 Hz), or the whole horizon.
+HOLDS = (3, 15)
+
+
+def candidate_plans() -> tuple[torch.Tensor, torch.Tensor]:
+    """-> (commands (K, 2), hold steps (K,)): every (speed, turn) of SPEEDS x TURNS (standing
+    still once) for each of HOLDS, after plan 0, the actor's own (hold 0)."""
+    moves = [(v, w) for v in SPEEDS for w in TURNS if v > -1.0] + [(-1.0, 0.0)]
+    commands = [(0.0, 0.0)] + [m for _ in HOLDS for m in moves]
+    holds = [0] + [h for h in HOLDS for _ in moves]
+    return torch.tensor(commands, dtype=torch.float32), torch.tensor(holds)
+
+
+@torch.no_grad()
+def score_plans(model: WorldModel, actor: Actor, critic: Critic, z0: torch.Tensor,
+                waypoint0: torch.Tensor, commands: torch.Tensor, holds: torch.Tensor, cfg: RiderConfig,
+                weights: tuple[float, float, float] = FINAL_WEIGHTS) -> torch.Tensor:
+    """Imagined return of each plan from one encoded frame z0 (1, q), waypoint (1, 2): plan k
+    holds commands[k] for holds[k] model steps, then follows the actor's mean.
+    Return = sum_t gamma^t alive_t r_t + gamma^H alive_H V(z_H, g_H) -> (K,)."""
+    n = len(commands)
+    z, wp = z0.expand(n, -1), waypoint0.expand(n, -1)
+    total = torch.zeros(n)
+    alive = torch.ones(n)
+    for t in range(cfg.horizon):
+        goal = goal_features(wp, cfg.goal_feature_range)
+        action = torch.where((holds > t)[:, None], commands, actor.mode(z, goal))
+        next_wp = move_waypoint(wp, model.displacement(z, action))
+        z_next = model.step(z, action, None)
+        reward, terms = step_reward(wp, next_wp, model.heads.reward_heads(z_next), weights, cfg)
+        total += alive * cfg.gamma ** t * reward
+        alive = alive * terms["continuation"]
+        z, wp = z_next, next_wp
+    value = critic(z, goal_features(wp, cfg.goal_feature_range))
+    return total + alive * cfg.gamma ** cfg.horizon * value
+
+
+class RiderSelectPlanner(RiderPlanner):
+    """RIDER's networks; at each model step with a fresh frame, the plan is picked by rehearsal
+    among the actor's own and the candidates (`candidate_plans`)."""
+
+    name = "rider-select"
+
+    def __init__(self, checkpoint=None) -> None:
+        super().__init__(checkpoint)
+        self._commands, self._holds = candidate_plans()
+        self._plan: tuple[torch.Tensor, int] | None = None  # (command (1, 2), model steps left)
+        self._since_plan = float("inf")  # simulated seconds since the last plan
+        self.last_scores: torch.Tensor | None = None  # for diagnostics
+
+    def reset(self, task, seed: int) -> None:
+        super().reset(task, seed)
+        self._plan = None
+        self._since_plan = float("inf")
+
+    def _normalised_action(self, obs: Observation | None) -> torch.Tensor:
+        dt = self._task.control_dt if self._task is not None else self._model_dt
+        self._since_plan += dt
+        # Plan at most once per model step (the step the rehearsal is made of), on a frame.
+        if obs is not None and self._since_plan >= self._model_dt - 1e-9:
+            scores = score_plans(self.nets.model, self.nets.actor, self.nets.critic, self._z,
+                                 self._waypoint, self._commands, self._holds, self.cfg)
+            best = int(torch.argmax(scores))
+            self._plan = (self._commands[best][None], int(self._holds[best]))
+            self._since_plan = 0.0
+            self.last_scores = scores
+        if self._plan is not None and self._since_plan < self._plan[1] * self._model_dt - 1e-9:
+            return self._plan[0]
+        return super()._normalised_action(obs)

@@ -1,0 +1,84 @@
+"""rider-select: plans picked by rehearsal in the learned model (methods/rider/selection.py)."""
+
+from __future__ import annotations
+
+import torch
+
+from rider_bench.methods.rider.behavior import Actor, scale_action
+from rider_bench.methods.rider.config import RiderConfig
+from rider_bench.methods.rider.heads import HeadOutputs
+from rider_bench.methods.rider.selection import HOLDS, candidate_plans, score_plans
+
+CFG = RiderConfig(latent_dim=4, actor_hidden=16, critic_hidden=16)
+
+
+class WallAhead:
+    """A known model: z[..., 0] is the gap (m) to a wall across the way; driving forward closes it
+    exactly as commanded, turning does not open it; contact (gap under 0.3 m) is certain failure."""
+
+    def __init__(self, cfg: RiderConfig) -> None:
+        self.cfg = cfg
+        self.heads = self
+
+    def _vw(self, action):
+        return scale_action(action, self.cfg.max_speed, self.cfg.max_omega, self.cfg.reverse_fraction)
+
+    def step(self, z, action, generator):
+        gap = z[..., 0] - self._vw(action)[..., 0] / self.cfg.model_hz
+        return torch.cat([gap[..., None], z[..., 1:]], dim=-1)
+
+    def displacement(self, z, action):
+        vw = self._vw(action)
+        dt = 1.0 / self.cfg.model_hz
+        return torch.stack([vw[..., 0] * dt, torch.zeros_like(vw[..., 0]), vw[..., 1] * dt], dim=-1)
+
+    def reward_heads(self, z):
+        n = z.shape[:-1]
+        logit = torch.where(z[..., 0] > 0.3, 20.0, -20.0)
+        return HeadOutputs(clearance=torch.zeros(0), obstacle=torch.zeros(n), continuation_logit=logit,
+                           speed=torch.zeros(0))
+
+
+def zero_critic(z, goal):
+    return torch.zeros(z.shape[:-1])
+
+
+def test_candidates_are_the_actor_then_every_command_for_each_hold():
+    commands, holds = candidate_plans()
+    assert holds[0] == 0  # plan 0: the actor's own
+    moves = (len(commands) - 1) // len(HOLDS)
+    assert len(commands) == 1 + moves * len(HOLDS)
+    assert set(holds[1:].tolist()) == set(HOLDS)
+    assert any(c.tolist() == [-1.0, 0.0] for c in commands[1:])  # standing still is a candidate
+    assert commands.abs().max() <= 1.0
+
+
+def test_the_model_ranks_full_speed_first_on_open_ground_and_below_stopping_before_a_wall():
+    torch.manual_seed(0)
+    model, actor = WallAhead(CFG), Actor(CFG)
+    full = torch.tensor([[1.0, 0.0], [-1.0, 0.0]])  # held for the whole horizon
+    holds = torch.tensor([CFG.horizon, CFG.horizon])
+    commands = torch.cat([torch.zeros(1, 2), full])
+    holds = torch.cat([torch.zeros(1, dtype=torch.long), holds])
+    waypoint = torch.tensor([[30.0, 0.0]])
+
+    open_ground = score_plans(model, actor, zero_critic, torch.tensor([[100.0, 0, 0, 0]]), waypoint,
+                              commands, holds, CFG)
+    assert open_ground[1] > open_ground[2]  # full speed beats standing still
+    wall = score_plans(model, actor, zero_critic, torch.tensor([[2.0, 0, 0, 0]]), waypoint,
+                       commands, holds, CFG)
+    assert wall[2] > wall[1]  # 2 m from a wall, full speed for 2 s is a predicted failure
+    assert wall[1] < open_ground[1] - 10  # and it costs the failure penalty
+
+
+def test_rider_select_drives_a_short_trial_from_the_shipped_checkpoint():
+    from rider_bench.methods.rider.selection import RiderSelectPlanner
+    from rider_bench.sim.episode import run_trial
+    from rider_bench.trial import EpisodeConfig
+    from rider_bench.worlds.testing import flat_world
+
+    planner = RiderSelectPlanner()
+    result = run_trial(flat_world(route_length=8.0), planner, EpisodeConfig(max_time=3.0), seed=0)
+    assert result.reason not in ("planner_error", "planner_timeout"), result.error
+    assert result.n_acts >= int(result.time * 15) - 1
+    assert planner.last_scores is not None and torch.isfinite(planner.last_scores).all()

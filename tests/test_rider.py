@@ -220,7 +220,9 @@ def test_quick_training_gives_a_checkpoint_that_completes_a_trial(tmp_path):
     assert len(log) >= 2
     from rider_bench.methods.rider.checkpoint import load_checkpoint
 
-    assert load_checkpoint(ckpt).meta["final_behavior_updates"] == 6  # the final fit on the frozen model ran
+    meta = load_checkpoint(ckpt).meta
+    assert meta["final_dynamics_updates"] == 10 and meta["final_behavior_updates"] == 6  # both final fits ran
+    assert load_checkpoint(ckpt).cfg.dynamics_residual
     planner = RiderPlanner(checkpoint=ckpt)
     result = run_trial(flat_world(route_length=8.0), planner, EpisodeConfig(max_time=4.0), seed=0)
     assert result.reason in REASONS, result.reason
@@ -294,3 +296,55 @@ def test_stop_diagnosis_scores_every_command_from_the_shipped_checkpoint():
     assert all(np.isfinite(v["return"]) and 0.0 <= v["p_fail_after_8"] <= 1.0
                for v in report["commands"].values())
     assert len(report["actor_mean_normalised"]) == 2
+
+
+def test_residual_dynamics_starts_near_the_identity_and_older_checkpoints_load_as_direct():
+    from rider_bench.methods.rider.dynamics import DynamicsInference
+
+    torch.manual_seed(0)
+    z = torch.randn(64, SMALL.latent_dim) * 3.0
+    action = torch.rand(64, 2) * 2 - 1
+    residual = DynamicsInference(replace(SMALL, dynamics_residual=True))(z, action).mean
+    direct = DynamicsInference(replace(SMALL, dynamics_residual=False))(z, action).mean
+    assert (residual - z).abs().mean() < 0.5 * (direct - z).abs().mean()
+    old = {k: v for k, v in SMALL.to_dict().items() if k != "dynamics_residual"}
+    assert RiderConfig.from_dict(old).dynamics_residual is False  # their D_v predicted z' itself
+    assert RiderConfig().dynamics_residual is True
+
+
+def _episodes_from(batch: SequenceBatch) -> list:
+    from rider_bench.methods.rider.data import FRAME_KEYS, LABEL_KEYS, EpisodeRecord
+
+    return [EpisodeRecord(arrays={k: getattr(batch, k)[b].numpy() for k in FRAME_KEYS + LABEL_KEYS},
+                          reason="cut", reward=0.0, progress=0.0, policy="seed")
+            for b in range(batch.shape[0])]
+
+
+def test_dynamics_refit_on_frozen_latents_lowers_the_open_loop_head_loss(fitted):
+    import copy
+
+    from rider_bench.methods.rider import dynamics_refit as dr
+    from rider_bench.methods.rider.checkpoint import RiderNetworks
+    from rider_bench.methods.rider.data import ReplayBuffer
+
+    model, _, _ = fitted
+    rng = np.random.default_rng(3)
+    train, held = ReplayBuffer(10**6), ReplayBuffer(10**6)
+    for ep in _episodes_from(synthetic_batch(rng, 24, SMALL.window)):
+        train.add(ep)
+    for ep in _episodes_from(synthetic_batch(rng, 8, SMALL.window)):
+        held.add(ep)
+    nets = RiderNetworks(cfg=replace(SMALL, dynamics_residual=False), model=copy.deepcopy(model),
+                         actor=Actor(SMALL), critic=Critic(SMALL))
+    encoder_before = copy.deepcopy(nets.model.encoder.state_dict())
+    replay = dr.LatentReplay(nets, train)
+    held_replay = dr.LatentReplay(nets, held, spread=replay.spread)
+    before = dr.held_out_report(nets, held_replay, 32)
+    dr.residual_config(nets)
+    dr.refit_dynamics(nets, replay, 200, np.random.default_rng(0), lr=3e-3, batch_windows=16)
+    after = dr.held_out_report(nets, held_replay, 32)
+    assert nets.model.dynamics.residual
+    assert after["clearance"] < 0.8 * before["clearance"], (before, after)
+    assert after["latent"] < before["latent"], (before, after)
+    for k, v in nets.model.encoder.state_dict().items():  # T_u (and the heads) stay frozen
+        assert torch.equal(v, encoder_before[k])

@@ -18,7 +18,7 @@ ACTOR_GRADIENTS = ("dynamics", "reinforce")
 SHAPE_FIELDS = ("latent_dim", "min_std", "max_std", "image_channels", "elevation_channels", "embed_dim",
                 "state_hidden", "depth_range", "elevation_scale", "gru_hidden", "head_hidden",
                 "clearance_cap", "failure_horizon", "ttc_cap", "actor_hidden", "critic_hidden", "max_speed",
-                "max_omega", "reverse_fraction", "model_hz", "goal_feature_range")
+                "max_omega", "reverse_fraction", "model_hz", "goal_feature_range", "dynamics_residual")
 
 
 @dataclass(frozen=True)
@@ -34,6 +34,10 @@ class RiderConfig:
     depth_range: float = 10.0  # metres (the camera's range); depth is divided by this and clipped to [0, 1]
     elevation_scale: float = 1.0  # metres; elevation is divided by this and clipped to [-2, 2]
     gru_hidden: int = 128  # D_v's GRU width
+    # D_v predicts the change of z (z' = z + delta) rather than z' itself. Measured on the 16 Dec
+    # run (docs/rider.md): with z' predicted from scratch, one open-loop step already lost 42 % of
+    # the clearance variance the posterior latent carried; a 0.13-s step changes the scene little.
+    dynamics_residual: bool = True
     head_hidden: int = 128  # width of the prediction heads
     # --- loss (1): KL(T_u || D_v) over windows of L steps ---
     window: int = 16  # L, steps per training window (2.1 s at 7.5 Hz)
@@ -129,6 +133,7 @@ class RiderConfig:
     @classmethod
     def from_dict(cls, data: dict) -> RiderConfig:
         known = {f.name for f in fields(cls)}
+        data = {"dynamics_residual": False, **data}  # checkpoints from before the field: not residual
         return cls(**{k: v for k, v in data.items() if k in known})
 
 
@@ -153,6 +158,8 @@ class Budget:
     behavior_start: int = 0  # world-model updates before behaviour learning starts (a model that
     # cannot yet see obstacles teaches the actor to drive into them: half the shipped run's compute)
     actor_ready: int = 0  # behaviour updates before the actor drives collection episodes
+    final_dynamics_updates: int = 0  # after the last round: D_v refitted this many times on T_u's frozen
+    # latents of the whole replay (a fresh, residual D_v; methods/rider/dynamics_refit.py), before
     final_behavior_updates: int = 0  # after the last round: B_w fitted this many more times in
     # rehearsals of the final world model, frozen, at the final weights (step 2 of the paper's
     # two-step optimisation, once more against the model that ships; docs/rider.md)
@@ -161,12 +168,15 @@ class Budget:
 BUDGETS: dict[str, Budget] = {
     "quick": Budget(name="quick", rounds=2, max_minutes=1.5, episodes_per_round=2, episode_seconds=6.0,
                     seed_rounds=1, model_updates=8, behavior_updates=6, imagination_starts=64,
-                    replay_steps=2_000, route_length=25.0, batch_windows=4, final_behavior_updates=6),
+                    replay_steps=2_000, route_length=25.0, batch_windows=4, final_dynamics_updates=10,
+                    final_behavior_updates=6),
     "full": Budget(name="full", rounds=100_000, max_minutes=110.0, episodes_per_round=0, episode_seconds=25.0,
                    seed_rounds=0, model_updates=40, behavior_updates=20, imagination_starts=256,
                    replay_steps=200_000, route_length=50.0, batch_windows=8, background_collection=True,
                    min_frames=3_000, behavior_start=1_200, actor_ready=200,
-                   final_behavior_updates=300),
+                   # 0: the refit halves D_v's open-loop clearance error but did not drive better on
+                   # the train route (docs/rider.md, "D_v refit"); kept as an option, tested by quick.
+                   final_dynamics_updates=0, final_behavior_updates=300),
 }
 
 

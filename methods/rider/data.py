@@ -351,6 +351,17 @@ class ReplayBuffer:
         choosing windows by their outcome inflates the continuation head's failure odds by the
         over-sampling ratio (measured: the first actor stood still, its mean imagined rollout
         predicting a failure about one step in ten)."""
+        picks = self.pick_windows(batch, length, rng, failure_fraction, danger_fraction)
+        stacked = {k: np.stack([ep.arrays[k][s:s + length] for ep, s in picks])
+                   for k in FRAME_KEYS + LABEL_KEYS}
+        tensors = {k: torch.from_numpy(np.ascontiguousarray(v)) for k, v in stacked.items()}
+        for k in ("depth", "elevation", "state", "waypoint") + LABEL_KEYS:
+            tensors[k] = tensors[k].to(torch.float32)
+        return SequenceBatch(**tensors)
+
+    def pick_windows(self, batch: int, length: int, rng: np.random.Generator, failure_fraction: float = 0.0,
+                     danger_fraction: float = 0.4) -> list[tuple[EpisodeRecord, int]]:
+        """(episode, first frame) of each window `sample` draws (the same draws)."""
         usable = [e for e in self.episodes if e.length >= length]
         if not usable:
             raise ValueError(f"no episode of {length}+ steps in the replay buffer")
@@ -371,9 +382,4 @@ class ReplayBuffer:
                 ep = usable[int(rng.choice(len(usable), p=lengths / lengths.sum()))]
                 start = int(rng.integers(0, ep.length - length + 1))
             picks.append((ep, start))
-        stacked = {k: np.stack([ep.arrays[k][s:s + length] for ep, s in picks])
-                   for k in FRAME_KEYS + LABEL_KEYS}
-        tensors = {k: torch.from_numpy(np.ascontiguousarray(v)) for k, v in stacked.items()}
-        for k in ("depth", "elevation", "state", "waypoint") + LABEL_KEYS:
-            tensors[k] = tensors[k].to(torch.float32)
-        return SequenceBatch(**tensors)
+        return picks

@@ -30,6 +30,7 @@ from .checkpoint import RiderNetworks, load_checkpoint, save_checkpoint
 from .collection import EpisodeFolder, make_policies, policy_for_episode, start_background, stop_background
 from .config import Budget, RiderConfig, get_budget
 from .data import Collector, ReplayBuffer
+from .dynamics_refit import LatentReplay, refit_dynamics, residual_config
 from .features import encoder_inputs, frame_arrays, goal_features
 from .losses import kl_warmup_scale, world_model_losses
 from .planner import DEFAULT_CHECKPOINT
@@ -311,6 +312,13 @@ def train(world: str | World = "urban", section: str = "train", budget: str = "f
             stop_background(proc, folder)
         if collector is not None:
             collector.close()
+    refit_due = plan.final_dynamics_updates and not nets.meta.get("final_dynamics_updates")
+    if refit_due and any(e.length >= cfg.window for e in buffer.episodes):
+        _final_dynamics(nets, buffer, plan, rng, progress)
+        # The actor learned in the old D_v's rehearsals: the final behaviour fit runs (again) after.
+        nets.meta = {**nets.meta, "final_dynamics_updates": plan.final_dynamics_updates,
+                     "final_behavior_updates": 0}
+        save_checkpoint(nets, out)
     final_fit_due = plan.final_behavior_updates and not nets.meta.get("final_behavior_updates")
     if final_fit_due and behavior_minute is not None:
         _final_behavior(learner, buffer, plan, rng, progress)
@@ -322,6 +330,23 @@ def train(world: str | World = "urban", section: str = "train", budget: str = "f
               f"{meta.get('model_updates', 0)} model / {meta.get('behavior_updates', 0)} behaviour updates, "
               f"{meta.get('wall_minutes', 0.0):.1f} min -> {out} (log {log_path})")
     return out
+
+
+def _final_dynamics(nets: RiderNetworks, buffer: ReplayBuffer, plan: Budget, rng: np.random.Generator,
+                    progress: bool) -> None:
+    """D_v refitted `plan.final_dynamics_updates` times on T_u's frozen latents of the replay
+    (`dynamics_refit`); a D_v that was not residual is replaced by a fresh residual one."""
+    fresh = not nets.cfg.dynamics_residual
+    if fresh:
+        residual_config(nets)
+    bar = Progress(TextColumn("[bold]rider[/] {task.description}"), BarColumn(), TimeElapsedColumn(),
+                   disable=not progress)
+    with bar:
+        encoding = bar.add_task("encoding the replay", total=len(buffer.episodes))
+        replay = LatentReplay(nets, buffer, progress=lambda: bar.advance(encoding))
+        fitting = bar.add_task("final dynamics fit", total=plan.final_dynamics_updates)
+        refit_dynamics(nets, replay, plan.final_dynamics_updates, rng, fresh=fresh,
+                       progress=lambda: bar.advance(fitting))
 
 
 def _final_behavior(learner: Learner, buffer: ReplayBuffer, plan: Budget, rng: np.random.Generator,

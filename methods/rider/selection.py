@@ -2,7 +2,7 @@
 
 The paper executes a^{t:t+H} ~ B_w(z^t, g) directly. Here, once per model step when a frame
 arrives, the actor's own plan (its mean, closed-loop in the model) and a fixed set of candidate
-plans (a command held for 0.4 s or the whole horizon, then the actor) are each rolled H steps
+plans (each of 29 commands held for the whole horizon) are each rolled H steps
 through the frozen D_v and scored by the same eq. (2) return the actor was trained on
 (continuation as the discount, the critic's value at the end); the best one runs until the
 next plan. Same checkpoint, same networks, nothing trained here: it asks whether the
@@ -27,9 +27,11 @@ from .world_model import WorldModel, move_waypoint
 # Normalised (v, omega) of the candidate commands: v = -1 stands still, 1 is full speed.
 SPEEDS = (-1.0, -0.5, 0.0, 0.5, 1.0)
 TURNS = (-1.0, -0.5, -0.2, 0.0, 0.2, 0.5, 1.0)
-# Model steps a candidate command is held before the actor takes over: a short manoeuvre then
-# the actor (0.4 s at 7.5 Hz), or the whole horizon.
-HOLDS = (3, 15)
+# Model steps a candidate command is held before the actor takes over: the whole horizon. Chosen
+# on the urban train route (docs/rider.md): with 0.4-s holds then the actor as candidates as well,
+# 4 of 4 trials stopped at 37 m (the actor's own stop came back in through the plans' tails);
+# with whole-horizon holds only, 53-85 m in 4 trials.
+HOLDS = (15,)
 
 
 def candidate_plans() -> tuple[torch.Tensor, torch.Tensor]:

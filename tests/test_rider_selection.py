@@ -82,3 +82,12 @@ def test_rider_select_drives_a_short_trial_from_the_shipped_checkpoint():
     assert result.reason not in ("planner_error", "planner_timeout"), result.error
     assert result.n_acts >= int(result.time * 15) - 1
     assert planner.last_scores is not None and torch.isfinite(planner.last_scores).all()
+
+
+def test_the_candidate_set_is_part_of_the_trial_key():
+    from rider_bench.methods.rider.planner import RiderPlanner
+    from rider_bench.methods.rider.selection import RiderSelectPlanner
+
+    select = RiderSelectPlanner().config()
+    assert select["selection"]["holds"] == list(HOLDS) or select["selection"]["holds"] == HOLDS
+    assert {k: v for k, v in select.items() if k != "selection"} == RiderPlanner().config()

@@ -80,6 +80,10 @@ class RiderSelectPlanner(RiderPlanner):
         self._since_plan = float("inf")  # simulated seconds since the last plan
         self.last_scores: torch.Tensor | None = None  # for diagnostics
 
+    def config(self) -> dict:
+        # The candidate set is part of what a trial measured: it goes into the trial's key.
+        return {**super().config(), "selection": {"speeds": SPEEDS, "turns": TURNS, "holds": HOLDS}}
+
     def reset(self, task, seed: int) -> None:
         super().reset(task, seed)
         self._plan = None

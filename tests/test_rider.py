@@ -285,10 +285,13 @@ def test_a_resumed_run_keeps_the_checkpoint_shapes_and_takes_the_code_training_s
 
 
 @pytest.mark.slow
-def test_stop_diagnosis_scores_every_command_from_the_shipped_checkpoint():
+@pytest.mark.parametrize("select", [False, True])
+def test_stop_diagnosis_scores_every_command_from_the_shipped_checkpoint(select):
+    from rider_bench.methods.rider.selection import RiderSelectPlanner
     from rider_bench.methods.rider.stop_diagnosis import COMMANDS, drive, score_frames
 
-    planner, rec = drive("urban", seconds=4.0, checkpoint=None)
+    planner, rec = drive("urban", seconds=4.0, checkpoint=None, select=select)
+    assert isinstance(planner, RiderSelectPlanner) == select
     frames = list(range(rec.length - 5, rec.length))
     report = score_frames(planner, rec, frames)
     assert report["frames"] == rec.length and report["stopped_frames"] == 5

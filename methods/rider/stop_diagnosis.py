@@ -3,7 +3,7 @@ commands from its stopped frames in its own model (imagined 2-s return, and P(fa
 model steps), beside the actor's own mean command. If the model rates driving on above stopping
 while the actor stops, the actor, not the world model, is what stands still.
 
-    python -m rider_bench.methods.rider.stop_diagnosis --world urban
+    python -m rider_bench.methods.rider.stop_diagnosis --world urban [--select]
 """
 
 from __future__ import annotations
@@ -25,16 +25,18 @@ COMMANDS = {"stop": (-1.0, 0.0), "0.75 m/s straight": (-0.5, 0.0), "1.5 m/s stra
 STOPPED_SPEED = 0.05  # m/s
 
 
-def drive(world_name: str, seconds: float, checkpoint: str | None):
-    """One episode of the planner on the eval route at the training rates -> (planner, record)."""
+def drive(world_name: str, seconds: float, checkpoint: str | None, select: bool = False):
+    """One episode of the planner (`rider`, or `rider-select` with `select`) on the eval route at
+    the training rates -> (planner, record)."""
     from rider_bench.sim.episode import Episode
     from rider_bench.trial import EpisodeConfig
     from rider_bench.worlds.generate import load_world
 
     from .data import record_episode
     from .planner import RiderPlanner
+    from .selection import RiderSelectPlanner
 
-    planner = RiderPlanner(checkpoint)
+    planner = (RiderSelectPlanner if select else RiderPlanner)(checkpoint)
     cfg = planner.cfg
 
     class AsCollectionPolicy:
@@ -92,9 +94,10 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--world", default="urban")
     parser.add_argument("--seconds", type=float, default=25.0)
     parser.add_argument("--checkpoint", default=None)
+    parser.add_argument("--select", action="store_true", help="drive rider-select instead of rider")
     args = parser.parse_args(argv)
     torch.set_num_threads(1)
-    planner, rec = drive(args.world, args.seconds, args.checkpoint)
+    planner, rec = drive(args.world, args.seconds, args.checkpoint, args.select)
     print(json.dumps(score_stopped_frames(planner, rec), indent=2))
 
 

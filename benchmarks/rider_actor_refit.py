@@ -34,7 +34,9 @@ import torch
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from rider_bench.methods.rider.checkpoint import RiderNetworks, load_checkpoint, save_checkpoint  # noqa: E402
+from _rider_run import checkpoint_and_episodes  # noqa: E402
+
+from rider_bench.methods.rider.checkpoint import RiderNetworks, save_checkpoint  # noqa: E402
 from rider_bench.methods.rider.collection import load_episode  # noqa: E402
 from rider_bench.methods.rider.config import get_budget  # noqa: E402
 from rider_bench.methods.rider.data import ReplayBuffer  # noqa: E402
@@ -92,11 +94,7 @@ def main() -> None:
     parser.add_argument("--world", default="urban")
     parser.add_argument("--section", default="train")
     args = parser.parse_args()
-    torch.set_num_threads(1)
-    paths = sorted(args.episodes_dir.glob("[0-9]*.npz"))
-    if not paths:
-        raise SystemExit(f"error: no episodes in {args.episodes_dir} (written by `rider-bench train rider`)")
-    nets = load_checkpoint(args.checkpoint)
+    nets, paths = checkpoint_and_episodes(args.checkpoint, args.episodes_dir)
     nets.cfg = dataclasses.replace(nets.cfg, **parse_overrides(args.overrides))
     if args.fresh:
         fresh = RiderNetworks.create(nets.cfg, 5)

@@ -23,12 +23,13 @@ import time
 from pathlib import Path
 
 import numpy as np
-import torch
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
+from _rider_run import checkpoint_and_episodes  # noqa: E402
+
 from rider_bench.methods.rider import dynamics_refit as refit  # noqa: E402
-from rider_bench.methods.rider.checkpoint import load_checkpoint, save_checkpoint  # noqa: E402
+from rider_bench.methods.rider.checkpoint import save_checkpoint  # noqa: E402
 from rider_bench.methods.rider.collection import load_episode  # noqa: E402
 from rider_bench.methods.rider.data import ReplayBuffer  # noqa: E402
 
@@ -41,11 +42,7 @@ def main() -> None:
     parser.add_argument("--direct", action="store_true", help="a fresh direct (non-residual) D_v")
     parser.add_argument("--save", type=Path, default=None)
     args = parser.parse_args()
-    torch.set_num_threads(1)
-    paths = sorted(args.episodes_dir.glob("[0-9]*.npz"))
-    if not paths:
-        raise SystemExit(f"error: no episodes in {args.episodes_dir} (written by `rider-bench train rider`)")
-    nets = load_checkpoint(args.checkpoint)
+    nets, paths = checkpoint_and_episodes(args.checkpoint, args.episodes_dir)
     train, held = ReplayBuffer(10**7), ReplayBuffer(10**7)
     for i, path in enumerate(paths):
         (held if i % 20 == 0 else train).add(load_episode(path))

@@ -21,6 +21,7 @@ from .config import RiderConfig
 
 SEED_SCHEDULE = ("expert", "expert", "near_miss", "waypoint")  # before the actor has been trained
 ACTOR_SCHEDULE = ("actor", "expert", "actor", "near_miss", "actor", "waypoint")  # afterwards: half actor
+EPISODE_GLOB = "[0-9]*.npz"  # episode files, numbered in the order they were written
 
 
 def policy_for_episode(index: int, actor_ready: bool) -> str:
@@ -48,6 +49,11 @@ def save_episode(folder: Path, index: int, rec) -> None:
     os.replace(tmp, folder / f"{index:06d}.npz")
 
 
+def saved_episodes(folder: Path) -> list[Path]:
+    """The episode files a run wrote to `folder`, in the order it wrote them."""
+    return sorted(folder.glob(EPISODE_GLOB))
+
+
 def load_episode(path: Path):
     from .data import EpisodeRecord
 
@@ -68,7 +74,7 @@ class EpisodeFolder:
     def poll(self) -> list:
         if not self.folder.is_dir():
             return []
-        new = sorted(p for p in self.folder.glob("[0-9]*.npz") if p.name not in self.seen)
+        new = [p for p in saved_episodes(self.folder) if p.name not in self.seen]
         out = []
         for path in new:
             self.seen.add(path.name)
@@ -88,7 +94,7 @@ def collector_main(world_name: str, section: str, cfg_dict: dict, route_length: 
     torch.set_num_threads(1)
     out = Path(folder)
     cfg = RiderConfig.from_dict(cfg_dict)
-    index = len(list(out.glob("[0-9]*.npz"))) if out.is_dir() else 0
+    index = len(saved_episodes(out)) if out.is_dir() else 0
     rng = np.random.default_rng([seed, index])
     world = load_world(world_name, section=section)
     collector = Collector(world, cfg, route_length, rng)

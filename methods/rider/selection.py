@@ -76,7 +76,7 @@ class RiderSelectPlanner(RiderPlanner):
     def __init__(self, checkpoint=None) -> None:
         super().__init__(checkpoint)
         self._commands, self._holds = candidate_plans()
-        self._plan: tuple[torch.Tensor, int] | None = None  # (command (1, 2), model steps left)
+        self._plan: tuple[torch.Tensor, int] | None = None  # (command (1, 2), model steps it is held)
         self._since_plan = float("inf")  # simulated seconds since the last plan
         self.last_scores: torch.Tensor | None = None  # for diagnostics
 

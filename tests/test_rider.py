@@ -164,6 +164,8 @@ class ToyUnicycle:
         return HeadOutputs(clearance=torch.ones(*n, 8), obstacle=torch.zeros(n),
                            continuation_logit=torch.full(n, 20.0), speed=torch.zeros(n))
 
+    reward_heads = state_heads  # rehearsals read only the reward terms
+
 
 @pytest.mark.parametrize("estimator", ["reinforce", "dynamics"])
 def test_imagined_returns_rise_with_actor_critic_on_toy_model(estimator):

@@ -159,7 +159,7 @@ class Budget:
     # cannot yet see obstacles teaches the actor to drive into them: half the shipped run's compute)
     actor_ready: int = 0  # behaviour updates before the actor drives collection episodes
     final_dynamics_updates: int = 0  # after the last round: D_v refitted this many times on T_u's frozen
-    # latents of the whole replay (a fresh, residual D_v; methods/rider/dynamics_refit.py), before
+    # latents of the whole replay (residual; methods/rider/dynamics_refit.py), before the final fit
     final_behavior_updates: int = 0  # after the last round: B_w fitted this many more times in
     # rehearsals of the final world model, frozen, at the final weights (step 2 of the paper's
     # two-step optimisation, once more against the model that ships; docs/rider.md)

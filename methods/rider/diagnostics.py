@@ -28,11 +28,10 @@ from rider_bench.rewards import FINAL_WEIGHTS
 from .checkpoint import RiderNetworks, load_checkpoint
 from .config import RiderConfig
 from .data import Collector, EpisodeRecord, NearMissPolicy, NoisyExpertPolicy
-from .features import encoder_inputs, goal_features
+from .features import encoder_inputs
 from .heads import OBSTACLE_REWARD_FLOOR
 from .planner import DEFAULT_CHECKPOINT
-from .rehearsal import step_reward
-from .world_model import move_waypoint
+from .rehearsal import held_command_returns
 
 
 def r_squared(pred: np.ndarray, target: np.ndarray) -> float:
@@ -42,7 +41,10 @@ def r_squared(pred: np.ndarray, target: np.ndarray) -> float:
 
 
 @torch.no_grad()
+@torch.no_grad()
 def episode_latents(nets: RiderNetworks, rec: EpisodeRecord) -> torch.Tensor:
+    """(T, q) T_u's posterior means of every frame of an episode (as rehearsals and execution
+    read them)."""
     cfg = nets.cfg
     a = rec.arrays
     image, grid, state = encoder_inputs(a["rgb"], a["depth"], a["elevation"], a["known"], a["state"],
@@ -119,16 +121,11 @@ def policy_comparison(nets: RiderNetworks, episodes: list[EpisodeRecord],
                 "reverse": [-1.0, 0.0]}
     out = {}
     for name, command in policies.items():
-        z, wp, total = z0, wp0, torch.zeros(len(z0))
-        for t in range(cfg.horizon):
-            goal = goal_features(wp, cfg.goal_feature_range)
-            a = nets.actor.mode(z, goal) if command is None else torch.tensor([command]).expand(len(z), 2)
-            next_wp = move_waypoint(wp, model.displacement(z, a))
-            z_next = model.dynamics(z, a).mean
-            reward, _ = step_reward(wp, next_wp, model.state_heads(z_next), weights, cfg)
-            total += cfg.gamma ** t * reward
-            z, wp = z_next, next_wp
-        out[name] = float(total.mean())
+        # Without the continuation discount: this comparison predates it and its figures are quoted.
+        held = torch.tensor([command or [0.0, 0.0]]).expand(len(z0), 2)
+        holds = torch.full((len(z0),), 0 if command is None else cfg.horizon)
+        out[name] = float(held_command_returns(model, nets.actor, z0, wp0, held, holds, weights, cfg,
+                                               continuation_discount=False).mean())
     return out
 
 
@@ -189,18 +186,10 @@ def collision_foresight(nets: RiderNetworks, crashes: list[EpisodeRecord],
 
 def _imagined_return(nets: RiderNetworks, z: torch.Tensor, wp: torch.Tensor, action: torch.Tensor,
                      weights: tuple[float, float, float]) -> float:
-    """Discounted H-step return of holding `action`, with the continuation as the discount (as
-    in rehearsals: a predicted contact ends the return after its penalty)."""
-    cfg, model = nets.cfg, nets.model
-    total, alive = 0.0, 1.0
-    for t in range(cfg.horizon):
-        next_wp = move_waypoint(wp, model.displacement(z, action))
-        z_next = model.dynamics(z, action).mean
-        reward, terms = step_reward(wp, next_wp, model.state_heads(z_next), weights, cfg)
-        total += alive * cfg.gamma ** t * float(reward[0])
-        alive *= float(terms["continuation"][0])
-        z, wp = z_next, next_wp
-    return total
+    """Discounted H-step return of holding `action` from one frame, with the continuation as the
+    discount (as in rehearsals: a predicted contact ends the return after its penalty)."""
+    holds = torch.full((1,), nets.cfg.horizon)
+    return float(held_command_returns(nets.model, nets.actor, z, wp, action, holds, weights, nets.cfg)[0])
 
 
 def log_by_thirds(log_csv: Path, minutes: float | None = None) -> list[dict]:

@@ -20,25 +20,10 @@ import numpy as np
 import torch
 
 from .checkpoint import RiderNetworks
-from .data import LABEL_KEYS, EpisodeRecord, ReplayBuffer
+from .data import LABEL_KEYS, ReplayBuffer
+from .diagnostics import episode_latents
 from .dynamics import DynamicsInference
-from .features import encoder_inputs
-from .losses import SequenceBatch, _head_losses
-
-HEAD_WEIGHTS = ("motion", "clearance", "obstacle", "continuation", "speed", "ttc")
-
-
-@torch.no_grad()
-def encode_episode(nets: RiderNetworks, episode: EpisodeRecord, chunk: int = 256) -> torch.Tensor:
-    """(T, q) T_u's posterior means of every frame (as rehearsals and execution read them)."""
-    cfg, a = nets.cfg, episode.arrays
-    parts = []
-    for s in range(0, episode.length, chunk):
-        sl = slice(s, s + chunk)
-        image, grid, state = encoder_inputs(a["rgb"][sl], a["depth"][sl], a["elevation"][sl], a["known"][sl],
-                                            a["state"][sl], cfg.depth_range, cfg.elevation_scale)
-        parts.append(nets.model.encode(image, grid, state).mean)
-    return torch.cat(parts)
+from .losses import SequenceBatch, _head_losses, head_weights
 
 
 class LatentReplay:
@@ -49,7 +34,7 @@ class LatentReplay:
         self.buffer = buffer
         self.latents: dict[int, torch.Tensor] = {}
         for episode in buffer.episodes:
-            self.latents[id(episode)] = encode_episode(nets, episode)
+            self.latents[id(episode)] = episode_latents(nets, episode)
             if progress is not None:
                 progress()
         if spread is None:  # per-dimension scale of the latent error (a held-out set takes the train's)
@@ -92,7 +77,7 @@ def refit_dynamics(nets: RiderNetworks, replay: LatentReplay, updates: int, rng:
         nets.model.dynamics = DynamicsInference(cfg)
     dynamics = nets.model.dynamics
     opt = torch.optim.Adam(dynamics.parameters(), lr=lr)
-    weights = {k: getattr(cfg, f"{k}_weight") for k in HEAD_WEIGHTS}
+    weights = head_weights(cfg)
     nets.model.requires_grad_(False)
     dynamics.requires_grad_(True).train()
     rows = []
@@ -100,7 +85,7 @@ def refit_dynamics(nets: RiderNetworks, replay: LatentReplay, updates: int, rng:
         for _ in range(updates):
             z, batch = replay.sample(batch_windows, cfg.window, rng)
             losses = open_loop_losses(nets, z, batch, replay.spread)
-            total = latent_weight * losses["latent"] + sum(weights[k] * losses[k] for k in HEAD_WEIGHTS)
+            total = latent_weight * losses["latent"] + sum(w * losses[k] for k, w in weights.items())
             opt.zero_grad()
             total.backward()
             torch.nn.utils.clip_grad_norm_(dynamics.parameters(), cfg.grad_clip)

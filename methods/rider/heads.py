@@ -15,7 +15,7 @@ latent space during emulated rehearsals:
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import torch
 from torch import nn
@@ -48,20 +48,16 @@ class RewardHeads(nn.Module):
         self.speed = mlp(q, h, 1)
         self.ttc = mlp(q + ACTION_DIM, h, 1)
 
-    def state_heads(self, z: torch.Tensor) -> HeadOutputs:
-        return HeadOutputs(
-            clearance=torch.sigmoid(self.clearance(z)),
-            obstacle=-F.softplus(self.obstacle(z)).squeeze(-1),
-            continuation_logit=self.continuation(z).squeeze(-1),
-            speed=self.speed(z).squeeze(-1),
-        )
-
     def reward_heads(self, z: torch.Tensor) -> HeadOutputs:
-        """Only what eq. (2) reads (obstacle, continuation; clearance and speed left empty): the
-        rehearsals of planning at execution, where every head call is latency."""
+        """Only what eq. (2) reads (obstacle, continuation; clearance and speed left empty): what
+        rehearsals need, in training and when planning at execution."""
         empty = z.new_empty(0)
         return HeadOutputs(clearance=empty, obstacle=-F.softplus(self.obstacle(z)).squeeze(-1),
                            continuation_logit=self.continuation(z).squeeze(-1), speed=empty)
+
+    def state_heads(self, z: torch.Tensor) -> HeadOutputs:
+        return replace(self.reward_heads(z), clearance=torch.sigmoid(self.clearance(z)),
+                       speed=self.speed(z).squeeze(-1))
 
     def motion_step(self, z: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
         """(..., 3) normalised displacement (dx, dy in max_speed*dt units, dyaw in max_omega*dt)."""

@@ -75,6 +75,13 @@ def _head_losses(model: WorldModel, z: torch.Tensor, batch: SequenceBatch, sl: s
     }
 
 
+def head_weights(cfg: RiderConfig) -> dict[str, float]:
+    """Each head loss's weight in the world-model objective (and in the D_v refit)."""
+    return {"motion": cfg.motion_weight, "clearance": cfg.clearance_weight,
+            "obstacle": cfg.obstacle_weight, "continuation": cfg.continuation_weight,
+            "speed": cfg.speed_weight, "ttc": cfg.ttc_weight}
+
+
 def world_model_losses(model: WorldModel, batch: SequenceBatch, cfg: RiderConfig,
                        generator: torch.Generator | None, kl_scale: float = 1.0) -> dict[str, torch.Tensor]:
     """Eq. (1) over windows of L steps (one-step and open-loop KL), minus the entropy term,
@@ -112,9 +119,7 @@ def world_model_losses(model: WorldModel, batch: SequenceBatch, cfg: RiderConfig
     entropy = post.entropy().mean()
     heads_post = _head_losses(model, z_post, batch, slice(0, length), cfg)
     heads_open = _head_losses(model, torch.stack(open_latents, dim=1), batch, slice(1, length), cfg)
-    weights = {"motion": cfg.motion_weight, "clearance": cfg.clearance_weight,
-               "obstacle": cfg.obstacle_weight, "continuation": cfg.continuation_weight,
-               "speed": cfg.speed_weight, "ttc": cfg.ttc_weight}
+    weights = head_weights(cfg)
     head_total = sum(weights[k] * (heads_post[k] + cfg.open_loop_head_weight * heads_open[k])
                      for k in weights)
     kl_total = kl_scale * cfg.kl_weight * (kl_one + cfg.overshoot_weight * kl_open)

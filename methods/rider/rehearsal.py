@@ -31,7 +31,7 @@ class ImaginationModel(Protocol):
 
     def displacement(self, z: torch.Tensor, action: torch.Tensor) -> torch.Tensor: ...
 
-    def state_heads(self, z: torch.Tensor) -> HeadOutputs: ...
+    def reward_heads(self, z: torch.Tensor) -> HeadOutputs: ...  # what eq. (2) reads
 
 
 @dataclass
@@ -91,7 +91,7 @@ def imagine(model: ImaginationModel, actor: Actor, z0: torch.Tensor, waypoint0: 
             action = torch.tanh(pre)
             next_wp = move_waypoint(wp, model.displacement(z, action))
             z_next = model.step(z, action, generator)
-            reward, step_terms = step_reward(wp, next_wp, model.state_heads(z_next), weights, cfg)
+            reward, step_terms = step_reward(wp, next_wp, model.reward_heads(z_next), weights, cfg)
             for k, v in step_terms.items():
                 terms.setdefault(k, []).append(v)
             pres.append(pre)
@@ -104,6 +104,34 @@ def imagine(model: ImaginationModel, actor: Actor, z0: torch.Tensor, waypoint0: 
         return Rollout(z=torch.stack(zs), goal=torch.stack(goals), pre_action=torch.stack(pres),
                        reward=torch.stack(rewards), continuation=torch.stack(conts),
                        terms={k: torch.stack(v) for k, v in terms.items()}, entropy=torch.stack(entropies))
+
+
+@torch.no_grad()
+def held_command_returns(model: ImaginationModel, actor: Actor, z0: torch.Tensor, waypoint0: torch.Tensor,
+                         commands: torch.Tensor, holds: torch.Tensor, weights: tuple[float, float, float],
+                         cfg: RiderConfig, critic: Critic | None = None,
+                         continuation_discount: bool = True) -> torch.Tensor:
+    """Imagined H-step return from each start z0 (N, q), waypoint0 (N, 2): commands[i] (normalised,
+    (N, 2)) held for holds[i] model steps, then the actor's mean. Return = sum_t gamma^t alive_t r_t,
+    plus gamma^H alive_H V(z_H, g_H) with a critic; alive_t is the product of the continuation so
+    far (a predicted contact ends the return after its penalty), or 1 without
+    `continuation_discount`. -> (N,). Used to plan at execution and by the diagnostics."""
+    z, wp = z0, waypoint0
+    total, alive = torch.zeros(len(z0)), torch.ones(len(z0))
+    for t in range(cfg.horizon):
+        goal = goal_features(wp, cfg.goal_feature_range)
+        held = (holds > t)[:, None]
+        action = commands if bool(held.all()) else torch.where(held, commands, actor.mode(z, goal))
+        next_wp = move_waypoint(wp, model.displacement(z, action))
+        z_next = model.step(z, action, None)
+        reward, terms = step_reward(wp, next_wp, model.reward_heads(z_next), weights, cfg)
+        total += alive * cfg.gamma ** t * reward
+        if continuation_discount:
+            alive = alive * terms["continuation"]
+        z, wp = z_next, next_wp
+    if critic is not None:
+        total += alive * cfg.gamma ** cfg.horizon * critic(z, goal_features(wp, cfg.goal_feature_range))
+    return total
 
 
 def lambda_returns(reward: torch.Tensor, value: torch.Tensor, continuation: torch.Tensor, gamma: float,

@@ -19,10 +19,9 @@ from rider_bench.rewards import FINAL_WEIGHTS
 
 from .behavior import Actor, Critic
 from .config import RiderConfig
-from .features import goal_features
 from .planner import RiderPlanner
-from .rehearsal import step_reward
-from .world_model import WorldModel, move_waypoint
+from .rehearsal import held_command_returns
+from .world_model import WorldModel
 
 # Normalised (v, omega) of the candidate commands: v = -1 stands still, 1 is full speed.
 SPEEDS = (-1.0, -0.5, 0.0, 0.5, 1.0)
@@ -43,28 +42,15 @@ def candidate_plans() -> tuple[torch.Tensor, torch.Tensor]:
     return torch.tensor(commands, dtype=torch.float32), torch.tensor(holds)
 
 
-@torch.no_grad()
 def score_plans(model: WorldModel, actor: Actor, critic: Critic, z0: torch.Tensor,
                 waypoint0: torch.Tensor, commands: torch.Tensor, holds: torch.Tensor, cfg: RiderConfig,
                 weights: tuple[float, float, float] = FINAL_WEIGHTS) -> torch.Tensor:
     """Imagined return of each plan from one encoded frame z0 (1, q), waypoint (1, 2): plan k
-    holds commands[k] for holds[k] model steps, then follows the actor's mean.
-    Return = sum_t gamma^t alive_t r_t + gamma^H alive_H V(z_H, g_H) -> (K,)."""
+    holds commands[k] for holds[k] model steps, then follows the actor's mean, and the critic
+    values where it ends (`rehearsal.held_command_returns`) -> (K,)."""
     n = len(commands)
-    z, wp = z0.expand(n, -1), waypoint0.expand(n, -1)
-    total = torch.zeros(n)
-    alive = torch.ones(n)
-    for t in range(cfg.horizon):
-        goal = goal_features(wp, cfg.goal_feature_range)
-        action = torch.where((holds > t)[:, None], commands, actor.mode(z, goal))
-        next_wp = move_waypoint(wp, model.displacement(z, action))
-        z_next = model.step(z, action, None)
-        reward, terms = step_reward(wp, next_wp, model.heads.reward_heads(z_next), weights, cfg)
-        total += alive * cfg.gamma ** t * reward
-        alive = alive * terms["continuation"]
-        z, wp = z_next, next_wp
-    value = critic(z, goal_features(wp, cfg.goal_feature_range))
-    return total + alive * cfg.gamma ** cfg.horizon * value
+    return held_command_returns(model, actor, z0.expand(n, -1), waypoint0.expand(n, -1), commands, holds,
+                                weights, cfg, critic=critic)
 
 
 class RiderSelectPlanner(RiderPlanner):

@@ -10,13 +10,13 @@ from __future__ import annotations
 
 import argparse
 
-import numpy as np
 import torch
 
 from rider_bench.rewards import FINAL_WEIGHTS
 
-from .diagnostics import _imagined_return, episode_latents, failure_probability
+from .diagnostics import episode_latents, failure_probability
 from .features import goal_features
+from .rehearsal import held_command_returns
 
 # (normalised v, normalised omega): v = -1 is standing still, 0 is half speed, 1 full speed
 COMMANDS = {"stop": (-1.0, 0.0), "0.75 m/s straight": (-0.5, 0.0), "1.5 m/s straight": (0.0, 0.0),
@@ -73,13 +73,13 @@ def score_frames(planner, rec, stopped: list[int]) -> dict:
     scores = {}
     for name, command in COMMANDS.items():
         held = torch.tensor([command])
-        returns = [_imagined_return(nets, z[i:i + 1], waypoints[i:i + 1], held, FINAL_WEIGHTS)
-                   for i in range(len(stopped))]
+        returns = held_command_returns(nets.model, nets.actor, z, waypoints, held.expand(len(z), 2),
+                                       torch.full((len(z),), cfg.horizon), FINAL_WEIGHTS, cfg)
         zk = z  # all frames at once: P(fail) after 8 model steps of the command
         for _ in range(8):
             zk = nets.model.dynamics(zk, held.expand(len(zk), 2)).mean
         p_fail = failure_probability(nets.model, zk, cfg)
-        scores[name] = {"return": float(np.mean(returns)) if stopped else float("nan"),
+        scores[name] = {"return": float(returns.mean()) if stopped else float("nan"),
                         "p_fail_after_8": float(p_fail.mean()) if stopped else float("nan")}
     actor = nets.actor.mode(z, goal_features(waypoints, cfg.goal_feature_range))
     return {"frames": rec.length, "reason": rec.reason, "progress_m": rec.progress,

@@ -54,3 +54,6 @@ class WorldModel(nn.Module):
 
     def state_heads(self, z: torch.Tensor) -> HeadOutputs:
         return self.heads.state_heads(z)
+
+    def reward_heads(self, z: torch.Tensor) -> HeadOutputs:
+        return self.heads.reward_heads(z)

@@ -58,7 +58,7 @@ BUDGETS: dict[str, TrainBudget] = {
     "quick": TrainBudget(total_timesteps=64, wall_clock_s=120.0, n_steps=32, batch_size=32, n_epochs=1,
                          segment_length=30.0, checkpoint_every_s=1e9),
     # Routes like RIDER's full collection (random across the map, scale 50 m), one env in one
-    # process: the sandbox's other core trains RIDER. The wall clock ends the run, not the steps.
+    # process, leaving the sandbox's other core free. The wall clock ends the run, not the steps.
     "full": TrainBudget(total_timesteps=300_000, wall_clock_s=60 * 60.0, n_envs=1, route_sampling="map",
                         segment_length=50.0),
 }

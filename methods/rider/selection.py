@@ -28,8 +28,9 @@ SPEEDS = (-1.0, -0.5, 0.0, 0.5, 1.0)
 TURNS = (-1.0, -0.5, -0.2, 0.0, 0.2, 0.5, 1.0)
 # Model steps a candidate command is held before the actor takes over: the whole horizon. Chosen
 # on the urban train route (docs/rider.md): with 0.4-s holds then the actor as candidates as well,
-# 4 of 4 trials stopped at 37 m (the actor's own stop came back in through the plans' tails);
-# with whole-horizon holds only, 53-85 m in 4 trials.
+# trials stopped at 37 m (4 of 4, two of them planning on every frame: the actor's own stop came
+# back in through the plans' tails);
+# with whole-horizon holds only, 36.8-84.8 m in 4 trials.
 HOLDS = (15,)
 
 

@@ -100,6 +100,7 @@ class RouteSampler:
         if self.grid is not None:
             free = np.isfinite(self.grid.cost) & (self.grid.clearance >= START_CLEARANCE)
             self.free_cells = np.argwhere(free)
+            self.free_centres = self.grid.centre(self.free_cells[:, 0], self.free_cells[:, 1])
             if len(self.free_cells) < 10:
                 self.grid = None
 
@@ -117,9 +118,9 @@ class RouteSampler:
     def _random_route(self, rng: np.random.Generator) -> np.ndarray | None:
         grid = self.grid
         assert grid is not None
-        start = tuple(self.free_cells[int(rng.integers(len(self.free_cells)))])
-        p0 = grid.centre(np.array([start[0]]), np.array([start[1]]))[0]
-        far = np.linalg.norm(grid.centre(self.free_cells[:, 0], self.free_cells[:, 1]) - p0, axis=1)
+        k = int(rng.integers(len(self.free_cells)))
+        start = tuple(self.free_cells[k])
+        far = np.linalg.norm(self.free_centres - self.free_centres[k], axis=1)
         lo, hi = 0.6 * self.route_length, 1.15 * self.route_length
         candidates = np.flatnonzero((far >= lo) & (far <= hi))
         if candidates.size == 0:

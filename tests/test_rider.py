@@ -19,6 +19,7 @@ from rider_bench.methods.rider.rehearsal import (
     dynamics_actor_critic_losses,
     imagine,
     lambda_returns,
+    step_reward,
 )
 from rider_bench.methods.rider.world_model import WorldModel, move_waypoint
 
@@ -125,6 +126,25 @@ def test_move_waypoint_is_rigid_motion():
     # Drive 1 m forward and turn left 90 degrees: the waypoint is now 3 m to the right.
     out = move_waypoint(wp, torch.tensor([[1.0, 0.0, np.pi / 2]]))
     assert torch.allclose(out, torch.tensor([[0.0, -3.0]]), atol=1e-5)
+
+
+def test_imagined_progress_counts_until_the_harness_passes_the_waypoint():
+    """Imagination must move on where the route does (RouteTracker.REACHED of arc): with a larger
+    floor, every plan within it earned zero progress and standing still scored best."""
+    from rider_bench.sim.route import RouteTracker
+
+    cfg = RiderConfig()
+    assert cfg.waypoint_radius == RouteTracker.REACHED
+    safe = HeadOutputs(clearance=torch.ones(1, 8), obstacle=torch.zeros(1),
+                       continuation_logit=torch.full((1,), 20.0), speed=torch.zeros(1))
+    ahead = torch.tensor([[1.2, 0.0]])  # where rider-select stood on urban eval, 1.2 m short of it
+    _, closer = step_reward(ahead, ahead - torch.tensor([[0.4, 0.0]]), safe, (1.0, 0.0, 0.0), cfg)
+    _, stand = step_reward(ahead, ahead, safe, (1.0, 0.0, 0.0), cfg)
+    assert float(closer["r_goal"]) == pytest.approx(0.4 * cfg.model_hz, rel=1e-5)
+    assert float(stand["r_goal"]) == 0.0
+    near, nearer = torch.tensor([[0.4, 0.0]]), torch.tensor([[0.1, 0.0]])
+    _, inside = step_reward(near, nearer, safe, (1.0, 0.0, 0.0), cfg)
+    assert float(inside["r_goal"]) == 0.0  # past the switching distance the route has moved on
 
 
 def test_action_scaling_round_trips():

@@ -10,6 +10,8 @@ from __future__ import annotations
 
 from dataclasses import asdict, dataclass, fields
 
+from rider_bench.sim.route import RouteTracker
+
 CHECKPOINT_FORMAT = 2  # bump when the saved layout or the network shapes change incompatibly
 
 
@@ -99,7 +101,11 @@ class RiderConfig:
     # gives no step length; per 7.5 Hz step, full speed earned 0.4 m x lambda_1 = 0.04 against up
     # to 0.7 for alignment and -1/d per obstacle within d_min, and the 60-min actor stood still.
     goal_reward_per_second: bool = True
-    waypoint_radius: float = 2.0  # metres; imagined progress stops counting inside it
+    # metres; imagined progress stops counting inside it: the harness's own switching distance, so
+    # imagination and execution move on at the same place. At 2 m (before 16 Dec, night) every plan
+    # earned zero progress within 2 m of a waypoint the harness had not yet passed, and rider-select
+    # stood still there (urban eval 15.9 m, 1.2 m before the waypoint at 17 m; docs/rider.md)
+    waypoint_radius: float = RouteTracker.REACHED
     goal_feature_range: float = 20.0  # metres; waypoint distance is divided by this and clipped
     reverse_fraction: float = 0.0  # v ranges over [-fraction * max_speed, max_speed]; 0: forward only,
     # since the camera looks forward: at 0.25 the 60-min actor learned to reverse, driving blind

@@ -320,7 +320,13 @@ def test_stop_diagnosis_scores_every_command_from_the_shipped_checkpoint(select)
     assert set(report["commands"]) == set(COMMANDS)
     assert all(np.isfinite(v["return"]) and 0.0 <= v["p_fail_after_8"] <= 1.0
                for v in report["commands"].values())
-    assert len(report["actor_mean_normalised"]) == 2
+    for v in report["commands"].values():  # the terms add up to the return (the critic's apart)
+        terms = v["terms"]
+        assert set(terms) == {"goal", "align", "obstacle", "failure", "critic"}
+        assert sum(terms[k] for k in ("goal", "align", "obstacle", "failure")) == pytest.approx(
+            v["return"], abs=0.01)
+        assert terms["obstacle"] <= 0.0 and terms["failure"] <= 0.0
+    assert len(report["actor_mean_normalised"]) == 2 and report["waypoint_distance_m"] > 0.0
 
 
 def test_residual_dynamics_starts_near_the_identity_and_older_checkpoints_load_as_direct():

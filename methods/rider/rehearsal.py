@@ -110,12 +110,15 @@ def imagine(model: ImaginationModel, actor: Actor, z0: torch.Tensor, waypoint0: 
 def held_command_returns(model: ImaginationModel, actor: Actor, z0: torch.Tensor, waypoint0: torch.Tensor,
                          commands: torch.Tensor, holds: torch.Tensor, weights: tuple[float, float, float],
                          cfg: RiderConfig, critic: Critic | None = None,
-                         continuation_discount: bool = True) -> torch.Tensor:
+                         continuation_discount: bool = True,
+                         breakdown: dict[str, torch.Tensor] | None = None) -> torch.Tensor:
     """Imagined H-step return from each start z0 (N, q), waypoint0 (N, 2): commands[i] (normalised,
     (N, 2)) held for holds[i] model steps, then the actor's mean. Return = sum_t gamma^t alive_t r_t,
     plus gamma^H alive_H V(z_H, g_H) with a critic; alive_t is the product of the continuation so
     far (a predicted contact ends the return after its penalty), or 1 without
-    `continuation_discount`. -> (N,). Used to plan at execution and by the diagnostics."""
+    `continuation_discount`. -> (N,). Used to plan at execution and by the diagnostics.
+    `breakdown`, a dict, receives the same discounted sum split by term (N,) each: "goal",
+    "align", "obstacle" (eq. (2)'s weighted terms), "failure" (the penalty) and "critic"."""
     z, wp = z0, waypoint0
     total, alive = torch.zeros(len(z0)), torch.ones(len(z0))
     for t in range(cfg.horizon):
@@ -126,11 +129,20 @@ def held_command_returns(model: ImaginationModel, actor: Actor, z0: torch.Tensor
         z_next = model.step(z, action, None)
         reward, terms = step_reward(wp, next_wp, model.reward_heads(z_next), weights, cfg)
         total += alive * cfg.gamma ** t * reward
+        if breakdown is not None:
+            parts = {"goal": weights[0] * terms["r_goal"], "align": weights[1] * terms["r_align"],
+                     "obstacle": weights[2] * terms["r_obs"],
+                     "failure": -failure_cost(weights, cfg) * (1.0 - terms["continuation"])}
+            for name, part in parts.items():
+                breakdown[name] = breakdown.get(name, 0.0) + alive * cfg.gamma ** t * part
         if continuation_discount:
             alive = alive * terms["continuation"]
         z, wp = z_next, next_wp
     if critic is not None:
-        total += alive * cfg.gamma ** cfg.horizon * critic(z, goal_features(wp, cfg.goal_feature_range))
+        end_value = alive * cfg.gamma ** cfg.horizon * critic(z, goal_features(wp, cfg.goal_feature_range))
+        total += end_value
+        if breakdown is not None:
+            breakdown["critic"] = end_value
     return total
 
 

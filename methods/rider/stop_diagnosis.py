@@ -1,6 +1,8 @@
 """Why the planner stops: drive the shipped RIDER on an eval route for 25 s, then score constant
 commands from its stopped frames in its own model (imagined 2-s return, and P(fail) after 8
-model steps), beside the actor's own mean command. If the model rates driving on above stopping
+model steps; the return split into eq. (2)'s terms, the failure penalty and the critic's value
+at the end, which rider-select adds), beside the actor's own mean command and the distance to
+the waypoint it was heading for. If the model rates driving on above stopping
 while the actor stops, the actor, not the world model, is what stands still.
 
     python -m rider_bench.methods.rider.stop_diagnosis --world urban [--select]
@@ -73,17 +75,24 @@ def score_frames(planner, rec, stopped: list[int]) -> dict:
     scores = {}
     for name, command in COMMANDS.items():
         held = torch.tensor([command])
-        returns = held_command_returns(nets.model, nets.actor, z, waypoints, held.expand(len(z), 2),
-                                       torch.full((len(z),), cfg.horizon), FINAL_WEIGHTS, cfg)
+        parts: dict[str, torch.Tensor] = {}
+        with_critic = held_command_returns(nets.model, nets.actor, z, waypoints, held.expand(len(z), 2),
+                                           torch.full((len(z),), cfg.horizon), FINAL_WEIGHTS, cfg,
+                                           critic=nets.critic, breakdown=parts)
+        returns = with_critic - parts["critic"]  # the 2-s return alone; rider-select adds the critic
         zk = z  # all frames at once: P(fail) after 8 model steps of the command
         for _ in range(8):
             zk = nets.model.dynamics(zk, held.expand(len(zk), 2)).mean
         p_fail = failure_probability(nets.model, zk, cfg)
         scores[name] = {"return": float(returns.mean()) if stopped else float("nan"),
-                        "p_fail_after_8": float(p_fail.mean()) if stopped else float("nan")}
+                        "p_fail_after_8": float(p_fail.mean()) if stopped else float("nan"),
+                        "terms": {k: round(float(v.mean()), 3) if stopped else float("nan")
+                                  for k, v in parts.items()}}
     actor = nets.actor.mode(z, goal_features(waypoints, cfg.goal_feature_range))
     return {"frames": rec.length, "reason": rec.reason, "progress_m": rec.progress,
-            "stopped_frames": len(stopped), "commands": scores,
+            "stopped_frames": len(stopped),
+            "waypoint_distance_m": float(waypoints.norm(dim=-1).mean()) if stopped else float("nan"),
+            "commands": scores,
             "actor_mean_normalised": actor.mean(0).tolist() if stopped else None}
 
 

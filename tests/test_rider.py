@@ -327,6 +327,8 @@ def test_stop_diagnosis_scores_every_command_from_the_shipped_checkpoint(select)
             v["return"], abs=0.01)
         assert terms["obstacle"] <= 0.0 and terms["failure"] <= 0.0
     assert len(report["actor_mean_normalised"]) == 2 and report["waypoint_distance_m"] > 0.0
+    never_stopped = score_frames(planner, rec, [])  # a drive that never stood still: a report, no crash
+    assert never_stopped["stopped_frames"] == 0 and never_stopped["commands"] == {}
 
 
 def test_residual_dynamics_starts_near_the_identity_and_older_checkpoints_load_as_direct():

@@ -41,7 +41,6 @@ def r_squared(pred: np.ndarray, target: np.ndarray) -> float:
 
 
 @torch.no_grad()
-@torch.no_grad()
 def episode_latents(nets: RiderNetworks, rec: EpisodeRecord) -> torch.Tensor:
     """(T, q) T_u's posterior means of every frame of an episode (as rehearsals and execution
     read them)."""

@@ -61,9 +61,18 @@ def step_reward(waypoint: torch.Tensor, next_waypoint: torch.Tensor, next_heads:
     # odds by w; undo that here so the failure penalty uses calibrated probabilities (measured:
     # without this the actor learned to stand still, every move looking ~20x too risky).
     cont = torch.sigmoid(next_heads.continuation_logit + math.log(cfg.continuation_pos_weight))
-    reward = (weights[0] * r_goal + weights[1] * r_align + weights[2] * r_obs
-              - failure_cost(weights, cfg) * (1.0 - cont))
-    return reward, {"r_goal": r_goal, "r_align": r_align, "r_obs": r_obs, "continuation": cont}
+    terms = {"r_goal": r_goal, "r_align": r_align, "r_obs": r_obs, "continuation": cont}
+    parts = weighted_parts(terms, weights, cfg)
+    return parts["goal"] + parts["align"] + parts["obstacle"] + parts["failure"], terms
+
+
+def weighted_parts(terms: dict[str, torch.Tensor], weights: tuple[float, float, float],
+                   cfg: RiderConfig) -> dict[str, torch.Tensor]:
+    """The step reward's summands from `step_reward`'s terms: eq. (2)'s weighted terms ("goal",
+    "align", "obstacle") and the expected failure penalty ("failure")."""
+    return {"goal": weights[0] * terms["r_goal"], "align": weights[1] * terms["r_align"],
+            "obstacle": weights[2] * terms["r_obs"],
+            "failure": -failure_cost(weights, cfg) * (1.0 - terms["continuation"])}
 
 
 def failure_cost(weights: tuple[float, float, float], cfg: RiderConfig) -> float:
@@ -130,10 +139,7 @@ def held_command_returns(model: ImaginationModel, actor: Actor, z0: torch.Tensor
         reward, terms = step_reward(wp, next_wp, model.reward_heads(z_next), weights, cfg)
         total += alive * cfg.gamma ** t * reward
         if breakdown is not None:
-            parts = {"goal": weights[0] * terms["r_goal"], "align": weights[1] * terms["r_align"],
-                     "obstacle": weights[2] * terms["r_obs"],
-                     "failure": -failure_cost(weights, cfg) * (1.0 - terms["continuation"])}
-            for name, part in parts.items():
+            for name, part in weighted_parts(terms, weights, cfg).items():
                 breakdown[name] = breakdown.get(name, 0.0) + alive * cfg.gamma ** t * part
         if continuation_discount:
             alive = alive * terms["continuation"]

@@ -70,9 +70,10 @@ def score_stopped_frames(planner, rec, last: int = 20) -> dict:
 def score_frames(planner, rec, stopped: list[int]) -> dict:
     """Each of COMMANDS held from each frame in `stopped`, in the planner's own model."""
     nets, cfg = planner.nets, planner.cfg
+    episode = {"frames": rec.length, "reason": rec.reason, "progress_m": rec.progress,
+               "stopped_frames": len(stopped)}
     if not stopped:  # it never stood still: nothing to score (the networks reject an empty batch)
-        return {"frames": rec.length, "reason": rec.reason, "progress_m": rec.progress, "stopped_frames": 0,
-                "waypoint_distance_m": float("nan"), "commands": {}, "actor_mean_normalised": None}
+        return {**episode, "waypoint_distance_m": float("nan"), "commands": {}, "actor_mean_normalised": None}
     z = episode_latents(nets, rec)[stopped]
     waypoints = torch.as_tensor(rec.arrays["waypoint"][stopped]).float()
     scores = {}
@@ -90,10 +91,7 @@ def score_frames(planner, rec, stopped: list[int]) -> dict:
         scores[name] = {"return": float(returns.mean()), "p_fail_after_8": float(p_fail.mean()),
                         "terms": {k: round(float(v.mean()), 3) for k, v in parts.items()}}
     actor = nets.actor.mode(z, goal_features(waypoints, cfg.goal_feature_range))
-    return {"frames": rec.length, "reason": rec.reason, "progress_m": rec.progress,
-            "stopped_frames": len(stopped),
-            "waypoint_distance_m": float(waypoints.norm(dim=-1).mean()),
-            "commands": scores,
+    return {**episode, "waypoint_distance_m": float(waypoints.norm(dim=-1).mean()), "commands": scores,
             "actor_mean_normalised": actor.mean(0).tolist()}
 
 

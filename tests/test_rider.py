@@ -381,3 +381,71 @@ def test_dynamics_refit_on_frozen_latents_lowers_the_open_loop_head_loss(fitted)
     assert after["latent"] < before["latent"], (before, after)
     for k, v in nets.model.encoder.state_dict().items():  # T_u (and the heads) stay frozen
         assert torch.equal(v, encoder_before[k])
+
+
+def test_close_range_report_bins_by_true_clearance_and_splits_by_what_the_camera_sees(monkeypatch):
+    from types import SimpleNamespace
+
+    from rider_bench.methods.rider import diagnostics
+    from rider_bench.methods.rider.data import EpisodeRecord
+
+    cfg = RiderConfig()
+    cap = cfg.clearance_cap
+    # Four frames: an obstacle 0.1 m ahead read right (camera sees it), the same read as free
+    # (camera does not), 1.5 m read right, open ground read right.
+    true_front = np.array([0.1, 0.1, 1.5, cap])
+    read_front = np.array([0.1, cap, 1.5, cap])
+    clearance = np.full((4, 8), cap, dtype=np.float32)
+    clearance[:, 0] = true_front
+    depth = np.full((4, 48, 64), 5.0, dtype=np.float32)
+    depth[0, 5, 30] = 0.2  # above the horizon: the camera sees the obstacle only in the first frame
+    depth[:, 40, :] = 0.5  # the ground in front of the bumper, in every frame
+    rec = EpisodeRecord(arrays={"action": np.zeros((4, 2)), "clearance": clearance, "depth": depth},
+                        reason="collision", reward=0.0, progress=0.0, policy="seed")
+    pred = np.ones((4, 8), dtype=np.float32)
+    pred[:, 0] = read_front / cap
+    monkeypatch.setattr(diagnostics, "episode_latents", lambda nets, r: torch.as_tensor(pred))
+    nets = SimpleNamespace(cfg=cfg, model=SimpleNamespace(state_heads=lambda z: SimpleNamespace(clearance=z)))
+    rows = {(r["true_from_m"], r["camera"]): r for r in diagnostics.close_range_report(nets, [rec])}
+    assert rows[(0.0, "sees")]["frames"] == 1 and rows[(0.0, "sees")]["misread"] == 0.0
+    blind = rows[(0.0, "does not see")]
+    assert blind["frames"] == 1 and blind["misread"] == 1.0
+    assert blind["median_abs_error_m"] == pytest.approx(cap - 0.1)
+    assert rows[(1.0, "does not see")]["frames"] == 1 and rows[(1.0, "does not see")]["misread"] == 0.0
+    assert rows[(2.0, "does not see")]["frames"] == 1
+    assert rows[(0.3, "sees")]["frames"] == 0 and np.isnan(rows[(0.3, "sees")]["misread"])
+
+
+def test_near_miss_aims_at_the_obstacle_or_beside_it_on_either_side():
+    from rider_bench.methods.rider.data import NearMissPolicy
+    from rider_bench.planner import CAMERA_SHAPE, ELEVATION_SHAPE, LIDAR_SHAPE, Observation, RobotState, Task
+
+    class OneObstacle:  # a post 10 m straight ahead of the robot
+        def near(self, x, y, radius):
+            return np.array([0])
+
+        def nearest_points(self, x, y, idx):
+            return np.array([[10.0, 0.0]])
+
+        def surface_distances(self, x, y, idx):
+            return np.array([np.hypot(10.0 - x, y)])
+
+    task = Task(world="urban", section="train", waypoints=np.array([[20.0, 0.0]]), start_pose=np.zeros(3))
+    zeros3 = np.zeros(3)
+    obs = Observation(time=0.0, rgb=np.zeros((*CAMERA_SHAPE, 3), np.uint8),
+                      depth=np.zeros(CAMERA_SHAPE, np.float32), lidar=np.zeros(LIDAR_SHAPE, np.float32),
+                      elevation=np.zeros(ELEVATION_SHAPE, np.float32),
+                      elevation_known=np.zeros(ELEVATION_SHAPE, bool),
+                      state=RobotState(zeros3, zeros3, zeros3, zeros3, zeros3),
+                      waypoint=np.array([20.0, 0.0]), goal=np.array([20.0, 0.0]))
+
+    def first_turn(aim_offset: float, seed: int) -> float:
+        policy = NearMissPolicy(OneObstacle(), np.random.default_rng(seed), aim_offset=aim_offset)
+        policy.reset(task)
+        return policy.act(obs).omega
+
+    assert all(first_turn(0.0, seed) == 0.0 for seed in range(10))  # head-on
+    turns = np.array([first_turn(1.2, seed) for seed in range(20)])
+    assert (turns > 0).any() and (turns < 0).any()  # beside it, left and right
+    # never more than 1.2 m beside a point 10 m away: |bearing| <= atan(0.12), omega = 2 x bearing
+    assert np.all(np.abs(turns) <= 2 * np.arctan(0.12) + 1e-6)

@@ -131,17 +131,21 @@ class NoisyExpertPolicy:
 class NearMissPolicy:
     """Drives at an obstacle near the route and, at a random gap from the bumper, brakes, swerves
     or (one time in four) does not react, then picks the next obstacle ahead: approaches that end
-    well and ones that end in contact, the data D_v needs to foresee a collision. Privileged
-    (reads the true obstacles, like the expert); collection only."""
+    well and ones that end in contact, the data D_v needs to foresee a collision. With
+    `aim_offset` > 0 each approach aims up to that far beside the obstacle (uniform, either
+    side), so some pass it with the front corner or the flank, out of the camera's view.
+    Privileged (reads the true obstacles, like the expert); collection only."""
 
     name = "near_miss"
 
     REACTIONS = ("brake", "swerve_left", "swerve_right", "none")
 
-    def __init__(self, obstacles, rng: np.random.Generator, reactions: tuple[str, ...] = REACTIONS) -> None:
+    def __init__(self, obstacles, rng: np.random.Generator, reactions: tuple[str, ...] = REACTIONS,
+                 aim_offset: float = 0.0) -> None:
         self.obstacles = obstacles  # rider_bench.sim.obstacles.ObstacleSet of the episode's world
         self.rng = rng
         self.reactions = reactions
+        self.aim_offset = aim_offset
         self.follow = NoisyWaypointPolicy(rng, noise=0.3)
         self._task: Task | None = None
 
@@ -158,6 +162,7 @@ class NearMissPolicy:
         self._trigger = float(self.rng.uniform(0.2, 3.0))  # metres from the body to the obstacle
         self._reaction = str(self.rng.choice(list(self.reactions)))
         self._speed = float(self.rng.uniform(0.5, 1.0) * self._task.max_speed)
+        self._offset = float(self.rng.uniform(-self.aim_offset, self.aim_offset)) if self.aim_offset else 0.0
         self._react_until: float | None = None
 
     def _next_target(self, x: float, y: float, yaw: float) -> int:
@@ -194,6 +199,9 @@ class NearMissPolicy:
             turn = task.max_omega if self._reaction == "swerve_left" else -task.max_omega
             return Action(0.5 * self._speed, turn)
         tx, ty = self.obstacles.nearest_points(x, y, idx)[0]
+        if self._offset:  # aim beside the obstacle, perpendicular to the line towards it
+            along = np.arctan2(ty - y, tx - x)
+            tx, ty = tx - self._offset * np.sin(along), ty + self._offset * np.cos(along)
         bearing = float(np.arctan2(ty - y, tx - x) - yaw)
         bearing = (bearing + np.pi) % (2 * np.pi) - np.pi
         omega = float(np.clip(2.0 * bearing, -task.max_omega, task.max_omega))

@@ -23,7 +23,9 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from rider_bench.planner import CAMERA_SHAPE
 from rider_bench.rewards import FINAL_WEIGHTS
+from rider_bench.sim.sensors import SensorConfig
 
 from .checkpoint import RiderNetworks, load_checkpoint
 from .config import RiderConfig
@@ -106,6 +108,64 @@ def model_report(nets: RiderNetworks, episodes: list[EpisodeRecord]) -> dict:
     latent_std = float(torch.cat(latents).std(0).mean()) if latents else float("nan")
     return {"frames": int(sum(r.length for r in episodes)), "head_r2": heads,
             "clearance_variance": clear_var, "open_loop_mse_by_step": horizon, "latent_std": latent_std}
+
+
+CLOSE_RANGE_BINS = ((0.0, 0.3), (0.3, 1.0), (1.0, 2.0), (2.0, float("inf")))  # true front clearance, m
+
+
+def _rows_above_horizon(cfg: SensorConfig = SensorConfig()) -> int:
+    """Image rows that look above the horizon (the camera is pitched down): the only rows in
+    which a near depth is an obstacle and not the ground in front of the bumper."""
+    half = cfg.camera_vfov_deg / 2
+    return int(CAMERA_SHAPE[0] * (half - cfg.camera_pitch_deg) / cfg.camera_vfov_deg)
+
+
+def nearest_depth_above_horizon(depth: np.ndarray) -> np.ndarray:
+    """(T, H, W) depth images -> (T,) the nearest depth at or above the horizon."""
+    return depth[:, :_rows_above_horizon()].reshape(len(depth), -1).min(1)
+
+
+@torch.no_grad()
+def close_range_report(nets: RiderNetworks, episodes: list[EpisodeRecord]) -> list[dict]:
+    """`close_range_bins` of the heads' front clearance (the nearest of the three front sectors)
+    over every frame of `episodes`."""
+    cfg, front = nets.cfg, [7, 0, 1]
+    true, pred, depth_min = [], [], []
+    for rec in episodes:
+        if rec.length < 1:
+            continue
+        z = episode_latents(nets, rec)
+        pred.append((nets.model.state_heads(z).clearance[:, front] * cfg.clearance_cap).min(1).values.numpy())
+        true.append(np.minimum(rec.arrays["clearance"][:, front], cfg.clearance_cap).min(1))
+        depth_min.append(nearest_depth_above_horizon(rec.arrays["depth"]))
+    if not true:
+        return []
+    return close_range_bins(np.concatenate(true), np.concatenate(pred), np.concatenate(depth_min))
+
+
+def close_range_line(row: dict) -> str:
+    return (f"front clearance {row['true_from_m']:.1f}-{row['true_to_m']:.1f} m, camera {row['camera']}: "
+            f"{row['frames']} frames, median error {row['median_abs_error_m']:.2f} m, "
+            f"read >= 1 m too far {100 * row['misread']:.0f} %")
+
+
+def close_range_bins(true: np.ndarray, pred: np.ndarray, depth_min: np.ndarray, misread_margin: float = 1.0,
+                     camera_near: float = 1.0) -> list[dict]:
+    """Front clearance read against the truth (both (N,) metres), binned by the true value and
+    split by whether the camera sees anything within `camera_near` metres (`depth_min`, the
+    frame's `nearest_depth_above_horizon`): an obstacle beside the front corner is out of the
+    camera's view and only the elevation grid holds it. `misread` is the share of frames read
+    `misread_margin` m or more farther than they are."""
+    seen = depth_min < camera_near
+    rows = []
+    for lo, hi in CLOSE_RANGE_BINS:
+        for camera, sel in (("sees", seen), ("does not see", ~seen)):
+            m = (true >= lo) & (true < hi) & sel
+            err = pred[m] - true[m]
+            rows.append({"true_from_m": lo, "true_to_m": hi, "camera": camera, "frames": int(m.sum()),
+                         "median_abs_error_m": float(np.median(np.abs(err))) if m.any() else float("nan"),
+                         "misread": float(np.mean(err >= misread_margin)) if m.any() else float("nan")})
+    return rows
 
 
 @torch.no_grad()
@@ -247,6 +307,7 @@ def main(argv: list[str] | None = None) -> None:
               "episodes": [{"frames": e.length, "reason": e.reason} for e in episodes],
               "training": nets.meta, **model_report(nets, episodes),
               "imagined_return_by_policy": policy_comparison(nets, episodes),
+              "close_range": close_range_report(nets, episodes + crashes),
               "collision_foresight": collision_foresight(nets, crashes)}
     out = Path(args.out or f"results/training/rider_diagnostics_{args.world}_{args.section}.json")
     out.parent.mkdir(parents=True, exist_ok=True)
@@ -259,6 +320,8 @@ def main(argv: list[str] | None = None) -> None:
             print(f"open loop k={k:2d}: clearance mse {steps[k]['clearance']:.4f} "
                   f"(variance {report['clearance_variance']:.4f}), motion mse {steps[k]['motion']:.4f}, "
                   f"latent error {steps[k]['latent']:.2f}")
+    for row in report["close_range"]:
+        print(close_range_line(row))
     print(f"-> {out}")
 
 

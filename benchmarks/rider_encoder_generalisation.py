@@ -1,0 +1,218 @@
+"""Does T_u's front-clearance reading generalise to the eval map at close range, and what helps?
+
+A proxy for T_u's part of training, cheap enough to compare remedies: T_u's architecture
+(`encoder.TraversabilityEncoder`) plus a clearance head on its posterior mean, fitted from
+scratch by supervised regression on the frames of a training run's replay (every `--stride`-th
+frame of `results/scratch/rider_clean_episodes/`, written by `rider-bench train rider`), and
+measured on frames of the urban *eval* section that no run trains on: front-clearance R^2 and
+`diagnostics.close_range_report`'s bins (is an obstacle within 0.3 m read as 1 m or more
+farther than it is, split by whether the camera sees anything within 1 m). The shipped
+checkpoint misreads obstacles beside the front corner on eval (docs/rider.md, the crash trace);
+this measures whether the proxy shows the same and which input treatment removes it:
+
+  shipped    no fitting: the shipped checkpoint's T_u and clearance head, for reference
+  baseline   the inputs as training gives them
+  dropout    the camera image zeroed for 30 % of the frames of each batch (the elevation grid
+             must carry what the camera cannot see)
+  grid-only  the camera image always zeroed (what the elevation grid alone can tell)
+  augment    the image shifted by up to 4 pixels and its brightness scaled by 0.8-1.2
+
+Run (one variant a process, one thread each; the eval set is collected once):
+  .venv/bin/python benchmarks/rider_encoder_generalisation.py --collect-eval 24
+  .venv/bin/python benchmarks/rider_encoder_generalisation.py --variant baseline [--updates 4000]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import torch
+from torch import nn
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from rider_bench.methods.rider.collection import load_episode, save_episode, saved_episodes  # noqa: E402
+from rider_bench.methods.rider.config import RiderConfig  # noqa: E402
+from rider_bench.methods.rider.diagnostics import (  # noqa: E402
+    close_range_bins,
+    close_range_line,
+    nearest_depth_above_horizon,
+    r_squared,
+)
+from rider_bench.methods.rider.encoder import TraversabilityEncoder  # noqa: E402
+from rider_bench.methods.rider.features import encoder_inputs  # noqa: E402
+
+REPLAY = Path("results/scratch/rider_clean_episodes")
+EVAL_SET = Path("results/scratch/encoder_eval_frames")
+FRONT = [7, 0, 1]
+VARIANTS = ("shipped", "baseline", "dropout", "grid-only", "augment")
+
+
+def collect_eval(episodes: int, seed: int) -> None:
+    """Urban eval frames: a third each noisy expert, near-miss approaches (brake, swerve or none)
+    and rammers (drive at an obstacle, never react), 15 s each; the approaches aim up to 1.2 m
+    beside the obstacle, so some pass it at the front corner, out of the camera's view. Then the
+    shipped checkpoint's drive on the eval route (seed 0, training rates) until it fails."""
+    from rider_bench.methods.rider.data import Collector, NearMissPolicy, NoisyExpertPolicy
+    from rider_bench.methods.rider.stop_diagnosis import drive
+    from rider_bench.rewards import FINAL_WEIGHTS
+    from rider_bench.worlds.generate import load_world
+
+    cfg = RiderConfig()
+    rng = np.random.default_rng(seed)
+    collector = Collector(load_world("urban", section="eval"), cfg, 60.0, rng)
+    obstacles = collector.episode.obstacles
+    policies = [NoisyExpertPolicy(collector.world, rng), NearMissPolicy(obstacles, rng, aim_offset=1.2),
+                NearMissPolicy(obstacles, rng, reactions=("none",), aim_offset=1.2)]
+    try:
+        for i in range(episodes):
+            rec = collector.collect(policies[i % 3], int(15 * cfg.model_hz), FINAL_WEIGHTS)
+            save_episode(EVAL_SET, i, rec)
+            print(f"eval episode {i}: {rec.length} frames, {rec.reason}", flush=True)
+    finally:
+        collector.close()
+    # The shipped checkpoint's own drive on the eval route until it fails (the traced crash).
+    _, rec = drive("urban", 160.0, None, False)
+    save_episode(EVAL_SET, episodes, rec)
+    print(f"eval episode {episodes}: the shipped rider, {rec.length} frames, {rec.reason}", flush=True)
+
+
+class ClearanceProxy(nn.Module):
+    def __init__(self, cfg: RiderConfig) -> None:
+        super().__init__()
+        self.encoder = TraversabilityEncoder(cfg)
+        self.head = nn.Sequential(nn.Linear(cfg.latent_dim, cfg.head_hidden), nn.ELU(),
+                                  nn.Linear(cfg.head_hidden, 8))
+
+    def forward(self, image, grid, state):
+        return torch.sigmoid(self.head(self.encoder(image, grid, state).mean))
+
+
+def load_frames(paths: list[Path], stride: int) -> dict[str, np.ndarray]:
+    keys = ("rgb", "depth", "elevation", "known", "state", "clearance")
+    parts: dict[str, list] = {k: [] for k in keys}
+    for path in paths:
+        rec = load_episode(path)
+        for k in keys:
+            parts[k].append(rec.arrays[k][::stride])
+    return {k: np.concatenate(v) for k, v in parts.items()}
+
+
+def treat(image: torch.Tensor, variant: str, gen: torch.Generator) -> torch.Tensor:
+    """The variant's input treatment of a training batch's (N, 4, H, W) image."""
+    if variant == "grid-only":
+        return torch.zeros_like(image)
+    if variant == "dropout":
+        keep = (torch.rand(image.shape[0], generator=gen) >= 0.3).to(image.dtype)
+        return image * keep[:, None, None, None]
+    if variant == "augment":
+        n, _, h, w = image.shape
+        padded = nn.functional.pad(image, (4, 4, 4, 4), mode="replicate")
+        dx, dy = torch.randint(0, 9, (2,), generator=gen).tolist()
+        shifted = padded[:, :, dy:dy + h, dx:dx + w].clone()
+        gain = 0.8 + 0.4 * torch.rand(n, 1, 1, 1, generator=gen)
+        shifted[:, :3] = (shifted[:, :3] * gain).clamp(0.0, 1.0)
+        return shifted
+    return image
+
+
+def measure_shipped() -> dict:
+    from rider_bench.methods.rider.checkpoint import load_checkpoint
+    from rider_bench.methods.rider.planner import DEFAULT_CHECKPOINT
+
+    nets = load_checkpoint(DEFAULT_CHECKPOINT)
+
+    class ShippedReading(nn.Module):
+        def forward(self, image, grid, state):
+            return nets.model.state_heads(nets.model.encode(image, grid, state).mean).clearance
+
+    recs = [load_episode(p) for p in saved_episodes(EVAL_SET)]
+    return {"variant": "shipped", "eval_frames": int(sum(r.length for r in recs)),
+            "history": [measure(ShippedReading(), recs, nets.cfg)]}
+
+
+def fit_and_measure(variant: str, updates: int, stride: int, batch: int, seed: int) -> dict:
+    cfg = RiderConfig()
+    torch.manual_seed(seed)
+    gen = torch.Generator().manual_seed(seed)
+    rng = np.random.default_rng(seed)
+    t0 = time.time()
+    train = load_frames(saved_episodes(REPLAY), stride)
+    print(f"{len(train['state'])} replay frames loaded in {time.time() - t0:.0f} s", flush=True)
+    target = np.minimum(train["clearance"], cfg.clearance_cap) / cfg.clearance_cap
+    model = ClearanceProxy(cfg)
+    opt = torch.optim.Adam(model.parameters(), lr=cfg.model_lr)
+    eval_recs = [load_episode(p) for p in saved_episodes(EVAL_SET)]
+    history = []
+    for step in range(1, updates + 1):
+        idx = rng.integers(0, len(target), batch)
+        image, grid, state = encoder_inputs(train["rgb"][idx], train["depth"][idx], train["elevation"][idx],
+                                            train["known"][idx], train["state"][idx], cfg.depth_range,
+                                            cfg.elevation_scale)
+        pred = model(treat(image, variant, gen), grid, state)
+        loss = (pred - torch.as_tensor(target[idx], dtype=torch.float32)).pow(2).mean()
+        opt.zero_grad()
+        loss.backward()
+        opt.step()
+        if step % 1000 == 0 or step == updates:
+            row = {"update": step, "minutes": round((time.time() - t0) / 60, 1), "train_loss": float(loss),
+                   **measure(model, eval_recs, cfg)}
+            history.append(row)
+            shown = ("update", "minutes", "train_loss", "eval_front_r2")
+            print(json.dumps({k: row[k] for k in shown}), flush=True)
+    return {"variant": variant, "updates": updates, "stride": stride, "batch": batch, "seed": seed,
+            "replay_frames": int(len(target)), "eval_frames": int(sum(r.length for r in eval_recs)),
+            "history": history}
+
+
+@torch.no_grad()
+def measure(model: ClearanceProxy, recs: list, cfg: RiderConfig) -> dict:
+    """Eval front-clearance R^2 and the close-range bins."""
+    model.eval()
+    pred, true, depth_min = [], [], []
+    for rec in recs:
+        a = rec.arrays
+        image, grid, state = encoder_inputs(a["rgb"], a["depth"], a["elevation"], a["known"], a["state"],
+                                            cfg.depth_range, cfg.elevation_scale)
+        pred.append(model(image, grid, state).numpy() * cfg.clearance_cap)
+        true.append(np.minimum(a["clearance"], cfg.clearance_cap))
+        depth_min.append(nearest_depth_above_horizon(a["depth"]))
+    model.train()
+    p, t = np.concatenate(pred)[:, FRONT], np.concatenate(true)[:, FRONT]
+    return {"eval_front_r2": r_squared(p, t),
+            "close_range": close_range_bins(t.min(1), p.min(1), np.concatenate(depth_min))}
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--collect-eval", type=int, default=0, metavar="EPISODES")
+    parser.add_argument("--variant", choices=VARIANTS)
+    parser.add_argument("--updates", type=int, default=4000)
+    parser.add_argument("--stride", type=int, default=2, help="every n-th replay frame")
+    parser.add_argument("--batch", type=int, default=64)
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--out", default="results/scratch/encoder_generalisation")
+    args = parser.parse_args()
+    torch.set_num_threads(1)
+    if args.collect_eval:
+        collect_eval(args.collect_eval, args.seed)
+    if args.variant:
+        report = (measure_shipped() if args.variant == "shipped"
+                  else fit_and_measure(args.variant, args.updates, args.stride, args.batch, args.seed))
+        out = Path(args.out)
+        out.mkdir(parents=True, exist_ok=True)
+        path = out / f"{args.variant}_seed{args.seed}.json"
+        path.write_text(json.dumps(report, indent=2))
+        last = report["history"][-1]
+        for row in last["close_range"]:
+            print(close_range_line(row))
+        print(f"-> {path}")
+
+
+if __name__ == "__main__":
+    main()

@@ -16,15 +16,25 @@ this measures whether the proxy shows the same and which input treatment removes
              must carry what the camera cannot see)
   grid-only  the camera image always zeroed (what the elevation grid alone can tell)
   augment    the image shifted by up to 4 pixels and its brightness scaled by 0.8-1.2
+  coord      RiderConfig.grid_coordinates: the elevation grid with three constant channels
+             beside its two, each cell's x and y in the robot frame and its distance to the
+             footprint (CoordConv, Liu et al. 2018; encoder.footprint_coordinates)
+  sectors    RiderConfig.grid_sector_distances: beside the learned features, per sector the
+             footprint distance of the nearest tall known grid cell (encoder.grid_sector_distances)
 
-Run (one variant a process, one thread each; the eval set is collected once):
-  .venv/bin/python benchmarks/rider_encoder_generalisation.py --collect-eval 24
-  .venv/bin/python benchmarks/rider_encoder_generalisation.py --variant baseline [--updates 4000]
+With `--extra` a variant also fits on urban *train* episodes of approaches that pass beside
+obstacles (`--collect-side N` writes them): whether that coverage, which the shipped run's
+head-on near-miss controller did not give, closes the gap.
+
+Run (one variant a process, one thread each; the frame sets are collected once):
+  .venv/bin/python benchmarks/rider_encoder_generalisation.py --collect-eval 30 [--collect-side 300]
+  .venv/bin/python benchmarks/rider_encoder_generalisation.py --variant baseline [--updates 4000] [--extra]
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import sys
 import time
@@ -49,8 +59,31 @@ from rider_bench.methods.rider.features import encoder_inputs  # noqa: E402
 
 REPLAY = Path("results/scratch/rider_clean_episodes")
 EVAL_SET = Path("results/scratch/encoder_eval_frames")
+SIDE_SET = Path("results/scratch/encoder_side_approaches")  # urban train, `--collect-side`
 FRONT = [7, 0, 1]
-VARIANTS = ("shipped", "baseline", "dropout", "grid-only", "augment")
+VARIANTS = ("shipped", "baseline", "dropout", "grid-only", "augment", "coord", "sectors")
+
+
+def collect_side_approaches(episodes: int, seed: int) -> None:
+    """Urban *train* frames of near-miss approaches that aim up to 1.2 m beside the obstacle
+    (`NearMissPolicy(aim_offset=1.2)`, every reaction), 15 s each: the coverage the shipped run's
+    near-miss controller (head-on only) did not give; for `--extra`."""
+    from rider_bench.methods.rider.data import Collector, NearMissPolicy
+    from rider_bench.rewards import FINAL_WEIGHTS
+    from rider_bench.worlds.generate import load_world
+
+    cfg = RiderConfig()
+    rng = np.random.default_rng(seed + 100)
+    collector = Collector(load_world("urban", section="train"), cfg, 60.0, rng)
+    policy = NearMissPolicy(collector.episode.obstacles, rng, aim_offset=1.2)
+    try:
+        for i in range(episodes):
+            rec = collector.collect(policy, int(15 * cfg.model_hz), FINAL_WEIGHTS)
+            save_episode(SIDE_SET, i, rec)
+            if i % 10 == 0:
+                print(f"side-approach episode {i}: {rec.length} frames, {rec.reason}", flush=True)
+    finally:
+        collector.close()
 
 
 def collect_eval(episodes: int, seed: int) -> None:
@@ -136,16 +169,17 @@ def measure_shipped() -> dict:
             "history": [measure(ShippedReading(), recs, nets.cfg)]}
 
 
-def fit_and_measure(variant: str, updates: int, stride: int, batch: int, seed: int) -> dict:
+def fit_and_measure(variant: str, updates: int, stride: int, batch: int, seed: int, extra: bool) -> dict:
     cfg = RiderConfig()
     torch.manual_seed(seed)
     gen = torch.Generator().manual_seed(seed)
     rng = np.random.default_rng(seed)
     t0 = time.time()
-    train = load_frames(saved_episodes(REPLAY), stride)
+    train = load_frames(saved_episodes(REPLAY) + (saved_episodes(SIDE_SET) if extra else []), stride)
     print(f"{len(train['state'])} replay frames loaded in {time.time() - t0:.0f} s", flush=True)
     target = np.minimum(train["clearance"], cfg.clearance_cap) / cfg.clearance_cap
-    model = ClearanceProxy(cfg)
+    model = ClearanceProxy(dataclasses.replace(cfg, grid_coordinates=variant == "coord",
+                                               grid_sector_distances=variant == "sectors"))
     opt = torch.optim.Adam(model.parameters(), lr=cfg.model_lr)
     eval_recs = [load_episode(p) for p in saved_episodes(EVAL_SET)]
     history = []
@@ -160,12 +194,13 @@ def fit_and_measure(variant: str, updates: int, stride: int, batch: int, seed: i
         loss.backward()
         opt.step()
         if step % 1000 == 0 or step == updates:
-            row = {"update": step, "minutes": round((time.time() - t0) / 60, 1), "train_loss": float(loss),
+            row = {"update": step, "minutes": round((time.time() - t0) / 60, 1), "train_loss": loss.item(),
                    **measure(model, eval_recs, cfg)}
             history.append(row)
             shown = ("update", "minutes", "train_loss", "eval_front_r2")
             print(json.dumps({k: row[k] for k in shown}), flush=True)
-    return {"variant": variant, "updates": updates, "stride": stride, "batch": batch, "seed": seed,
+    return {"variant": variant, "extra": extra, "updates": updates, "stride": stride, "batch": batch,
+            "seed": seed,
             "replay_frames": int(len(target)), "eval_frames": int(sum(r.length for r in eval_recs)),
             "history": history}
 
@@ -191,6 +226,9 @@ def measure(model: ClearanceProxy, recs: list, cfg: RiderConfig) -> dict:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--collect-eval", type=int, default=0, metavar="EPISODES")
+    parser.add_argument("--collect-side", type=int, default=0, metavar="EPISODES",
+                        help="urban train episodes of approaches that pass beside obstacles")
+    parser.add_argument("--extra", action="store_true", help="also fit on the --collect-side episodes")
     parser.add_argument("--variant", choices=VARIANTS)
     parser.add_argument("--updates", type=int, default=4000)
     parser.add_argument("--stride", type=int, default=2, help="every n-th replay frame")
@@ -201,12 +239,15 @@ def main() -> None:
     torch.set_num_threads(1)
     if args.collect_eval:
         collect_eval(args.collect_eval, args.seed)
+    if args.collect_side:
+        collect_side_approaches(args.collect_side, args.seed)
     if args.variant:
         report = (measure_shipped() if args.variant == "shipped"
-                  else fit_and_measure(args.variant, args.updates, args.stride, args.batch, args.seed))
+                  else fit_and_measure(args.variant, args.updates, args.stride, args.batch, args.seed,
+                                       args.extra))
         out = Path(args.out)
         out.mkdir(parents=True, exist_ok=True)
-        path = out / f"{args.variant}_seed{args.seed}.json"
+        path = out / f"{args.variant}{'_extra' if args.extra else ''}_seed{args.seed}.json"
         path.write_text(json.dumps(report, indent=2))
         last = report["history"][-1]
         for row in last["close_range"]:

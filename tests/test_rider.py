@@ -449,3 +449,46 @@ def test_near_miss_aims_at_the_obstacle_or_beside_it_on_either_side():
     assert (turns > 0).any() and (turns < 0).any()  # beside it, left and right
     # never more than 1.2 m beside a point 10 m away: |bearing| <= atan(0.12), omega = 2 x bearing
     assert np.all(np.abs(turns) <= 2 * np.arctan(0.12) + 1e-6)
+
+
+def test_grid_coordinates_give_each_cell_its_place_and_older_checkpoints_load_without_them():
+    from rider_bench.methods.rider.encoder import TraversabilityEncoder, footprint_coordinates
+    from rider_bench.sim.danger import HALF_LENGTH
+
+    coords = footprint_coordinates() * 8.0  # back to metres
+    x, y, gap = coords
+    assert gap[15:17, 15:17].eq(0).all()  # the four cells at the centre lie under the body
+    assert x[31, 16] == pytest.approx(7.75) and y[16, 0] == pytest.approx(-7.75)
+    assert gap[31, 16] == pytest.approx(7.75 - HALF_LENGTH)  # straight ahead: from the bumper
+    assert gap.max() > gap[20, 16] > gap[17, 16]
+    enc = TraversabilityEncoder(replace(SMALL, grid_coordinates=True))
+    z = enc(torch.zeros(3, 4, 48, 64), torch.zeros(3, 2, 32, 32), torch.zeros(3, 15))
+    assert z.mean.shape == (3, SMALL.latent_dim)
+    assert "coordinates" not in enc.state_dict()  # rebuilt, not saved
+    old = {k: v for k, v in SMALL.to_dict().items() if k not in ("grid_coordinates", "grid_sector_distances")}
+    read = RiderConfig.from_dict(old)
+    assert read.grid_coordinates is False and read.grid_sector_distances is False
+    assert read.key_dict() == old  # the same networks: the same trial key as before the fields
+    assert replace(read, grid_sector_distances=True).key_dict()["grid_sector_distances"] is True
+
+
+def test_grid_sector_distances_read_the_nearest_tall_cell_of_each_sector():
+    from rider_bench.methods.rider.encoder import (
+        TraversabilityEncoder,
+        footprint_coordinates,
+        grid_sector_distances,
+        sector_of_cells,
+    )
+
+    grid = torch.zeros(2, 2, 32, 32)
+    grid[:, 1] = 1.0  # every cell known
+    grid[0, 0, 18, 16] = 1.0  # a 1-m post 1.25 m ahead, 0.25 m left of the centre: 0.5 m from the bumper
+    grid[0, 0, 16, 22] = 0.2  # a 0.2-m kerb on the left: too low to count
+    grid[1, 0, 18, 16] = 1.0
+    grid[1, 1, 18, 16] = 0.0  # the same post, in a cell not seen: no obstacle
+    gap = footprint_coordinates()[2] * 8.0
+    out = grid_sector_distances(grid, gap, sector_of_cells(), cap=5.0, tall=0.3) * 5.0
+    assert out[0, 0] == pytest.approx(0.5) and torch.all(out[0, 1:] == 5.0)
+    assert torch.all(out[1] == 5.0)
+    enc = TraversabilityEncoder(replace(SMALL, grid_sector_distances=True))
+    assert enc(torch.zeros(2, 4, 48, 64), grid, torch.zeros(2, 15)).mean.shape == (2, SMALL.latent_dim)

@@ -16,11 +16,17 @@ CHECKPOINT_FORMAT = 2  # bump when the saved layout or the network shapes change
 
 
 ACTOR_GRADIENTS = ("dynamics", "reinforce")
+# Fields added after the shipped checkpoint was saved, with the value a checkpoint without them
+# is read with (the networks it was trained as); at that value they stay out of a trial's key.
+ADDED_FIELDS = {"grid_coordinates": False, "grid_sector_distances": False}
+# Older still: before `dynamics_residual` D_v predicted z' itself.
+LEGACY_FIELDS = {"dynamics_residual": False, **ADDED_FIELDS}
 # Fields that fix the networks' shapes or what their outputs mean: a checkpoint keeps its own.
 SHAPE_FIELDS = ("latent_dim", "min_std", "max_std", "image_channels", "elevation_channels", "embed_dim",
                 "state_hidden", "depth_range", "elevation_scale", "gru_hidden", "head_hidden",
                 "clearance_cap", "failure_horizon", "ttc_cap", "actor_hidden", "critic_hidden", "max_speed",
-                "max_omega", "reverse_fraction", "model_hz", "goal_feature_range", "dynamics_residual")
+                "max_omega", "reverse_fraction", "model_hz", "goal_feature_range", "dynamics_residual",
+                "grid_coordinates", "grid_sector_distances")
 
 
 @dataclass(frozen=True)
@@ -31,6 +37,13 @@ class RiderConfig:
     max_std: float = 0.5  # ceiling; at 1.0 the shipped run's posterior std sat near it in 27 of 32 dims
     image_channels: int = 8  # width of the first camera conv (then 2x, 2x); 16 doubled the update cost
     elevation_channels: int = 16  # width of the first elevation conv
+    # The elevation grid with each cell's x, y and distance to the footprint as three more input
+    # channels (encoder.footprint_coordinates). Measured on a supervised proxy of T_u
+    # (benchmarks/rider_encoder_generalisation.py, docs/rider.md "Close range"): see there.
+    grid_coordinates: bool = False
+    # Per sector, the footprint distance of the nearest tall known cell of the elevation grid,
+    # beside T_u's learned features (encoder.grid_sector_distances); measured as above.
+    grid_sector_distances: bool = False
     embed_dim: int = 192  # encoder's fused feature size before the Gaussian
     state_hidden: int = 64  # MLP width over RobotState.vector()
     depth_range: float = 10.0  # metres (the camera's range); depth is divided by this and clipped to [0, 1]
@@ -136,11 +149,16 @@ class RiderConfig:
     def to_dict(self) -> dict:
         return asdict(self)
 
+    def key_dict(self) -> dict:
+        """What a trial's key records of this config: every field, except the fields added since
+        a checkpoint was saved while they hold the value that checkpoint is read with (the same
+        networks, so the same trials; the store keeps them)."""
+        return {k: v for k, v in self.to_dict().items() if ADDED_FIELDS.get(k, object()) != v}
+
     @classmethod
     def from_dict(cls, data: dict) -> RiderConfig:
         known = {f.name for f in fields(cls)}
-        data = {"dynamics_residual": False, **data}  # checkpoints from before the field: not residual
-        return cls(**{k: v for k, v in data.items() if k in known})
+        return cls(**{k: v for k, v in {**LEGACY_FIELDS, **data}.items() if k in known})
 
 
 @dataclass(frozen=True)

@@ -2,7 +2,12 @@
 
 Convolutions over the 48x64 RGB-D image (4 channels) and the 32x32 elevation grid (height and
 known-mask channels), an MLP over the robot state, fused by fully connected layers into a
-Gaussian over z, as the paper's section III-A describes.
+Gaussian over z, as the paper's section III-A describes. With `cfg.grid_coordinates` the grid
+has three constant channels more: each cell's robot-frame x and y and its distance to the
+footprint (CoordConv, Liu et al. 2018; docs/rider.md, "Close range"). With
+`cfg.grid_sector_distances` the fused features also get, per 45-degree sector, the distance from
+the footprint to the nearest known cell taller than `TALL_CELL` (a fixed geometric reading of
+the robot's own elevation map, not a label).
 """
 
 from __future__ import annotations
@@ -10,7 +15,8 @@ from __future__ import annotations
 import torch
 from torch import nn
 
-from rider_bench.planner import STATE_DIM
+from rider_bench.planner import ELEVATION_RESOLUTION, ELEVATION_SHAPE, STATE_DIM
+from rider_bench.sim.danger import HALF_LENGTH, HALF_WIDTH
 
 from .config import RiderConfig
 from .latent import Gaussian, GaussianLayer
@@ -26,16 +32,63 @@ def _conv_stack(in_ch: int, width: int) -> nn.Sequential:
     )
 
 
+def footprint_coordinates() -> torch.Tensor:
+    """(3, 32, 32): each elevation cell's robot-frame x and y and its distance to the footprint
+    box, in units of 8 m (the grid's half-width). A convolution sees a cell and its neighbours,
+    not where they are; with these it can tell a tall cell beside the bumper from one 2 m away."""
+    rows, cols = ELEVATION_SHAPE
+    x = (torch.arange(rows) - (rows - 1) / 2) * ELEVATION_RESOLUTION
+    y = (torch.arange(cols) - (cols - 1) / 2) * ELEVATION_RESOLUTION
+    xx, yy = torch.meshgrid(x, y, indexing="ij")
+    gap = torch.hypot((xx.abs() - HALF_LENGTH).clamp_min(0), (yy.abs() - HALF_WIDTH).clamp_min(0))
+    return torch.stack([xx, yy, gap]) / 8.0
+
+
+TALL_CELL = 0.3  # metres above the ground under the robot: taller cells count as obstacles
+SECTORS = 8
+
+
+def sector_of_cells() -> torch.Tensor:
+    """(8, 32*32) bool: which 45-degree sector (centred on k*45 deg ccw from forward, as the
+    clearance labels) each elevation cell's centre lies in, seen from the robot's centre."""
+    rows, cols = ELEVATION_SHAPE
+    x = (torch.arange(rows) - (rows - 1) / 2) * ELEVATION_RESOLUTION
+    y = (torch.arange(cols) - (cols - 1) / 2) * ELEVATION_RESOLUTION
+    xx, yy = torch.meshgrid(x, y, indexing="ij")
+    width = 2 * torch.pi / SECTORS
+    sector = torch.floor(((torch.atan2(yy, xx) + width / 2) % (2 * torch.pi)) / width).long() % SECTORS
+    return sector.reshape(1, -1) == torch.arange(SECTORS).reshape(-1, 1)
+
+
+def grid_sector_distances(grid: torch.Tensor, gap: torch.Tensor, in_sector: torch.Tensor, cap: float,
+                          tall: float) -> torch.Tensor:
+    """(N, 8) in [0, 1]: per sector, the footprint distance (`gap`, (32, 32) metres) of the
+    nearest known cell of the encoder's grid input (N, 2+, 32, 32) taller than `tall` (in the
+    grid's units), over `cap`; 1 where there is none."""
+    obstacle = (grid[:, 0] > tall) & (grid[:, 1] > 0)
+    dist = torch.where(obstacle, gap, torch.full_like(gap, cap)).flatten(1)  # (N, 1024)
+    per_sector = torch.where(in_sector[None], dist[:, None, :], torch.full_like(dist[:, None, :], cap))
+    return per_sector.min(-1).values.clamp(max=cap) / cap
+
+
 class TraversabilityEncoder(nn.Module):
     def __init__(self, cfg: RiderConfig) -> None:
         super().__init__()
         self.image_net = _conv_stack(4, cfg.image_channels)
-        self.grid_net = _conv_stack(2, cfg.elevation_channels)
+        self.register_buffer("coordinates", footprint_coordinates() if cfg.grid_coordinates else None,
+                             persistent=False)
+        self.grid_net = _conv_stack(5 if cfg.grid_coordinates else 2, cfg.elevation_channels)
+        self.sector_distances = cfg.grid_sector_distances
+        if cfg.grid_sector_distances:
+            self.register_buffer("gap", footprint_coordinates()[2] * 8.0, persistent=False)
+            self.register_buffer("in_sector", sector_of_cells(), persistent=False)
+            self.cap, self.tall = cfg.clearance_cap, TALL_CELL / cfg.elevation_scale
         self.state_net = nn.Sequential(nn.Linear(STATE_DIM, cfg.state_hidden), nn.ELU())
         image_out = 2 * cfg.image_channels * 6 * 8
         grid_out = 2 * cfg.elevation_channels * 4 * 4
         self.fuse = nn.Sequential(
-            nn.Linear(image_out + grid_out + cfg.state_hidden, cfg.embed_dim), nn.LayerNorm(cfg.embed_dim),
+            nn.Linear(image_out + grid_out + cfg.state_hidden + (SECTORS if cfg.grid_sector_distances else 0),
+                      cfg.embed_dim), nn.LayerNorm(cfg.embed_dim),
             nn.ELU(),
         )
         # T_u starts narrow (std ~ min_std + 5% of the range): with wide posteriors the sample
@@ -45,5 +98,10 @@ class TraversabilityEncoder(nn.Module):
 
     def forward(self, image: torch.Tensor, grid: torch.Tensor, state: torch.Tensor) -> Gaussian:
         """image (N,4,48,64), grid (N,2,32,32), state (N,15) -> Gaussian over z (N,q)."""
-        feats = torch.cat([self.image_net(image), self.grid_net(grid), self.state_net(state)], dim=-1)
+        if self.coordinates is not None:
+            grid = torch.cat([grid, self.coordinates.expand(len(grid), -1, -1, -1)], dim=1)
+        parts = [self.image_net(image), self.grid_net(grid), self.state_net(state)]
+        if self.sector_distances:
+            parts.append(grid_sector_distances(grid, self.gap, self.in_sector, self.cap, self.tall))
+        feats = torch.cat(parts, dim=-1)
         return self.to_latent(self.fuse(feats))

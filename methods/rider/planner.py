@@ -44,7 +44,7 @@ class RiderPlanner:
         return self._path
 
     def config(self) -> dict:
-        return self.cfg.to_dict()
+        return self.cfg.key_dict()
 
     def reset(self, task: Task, seed: int) -> None:
         # The policy is the actor's mean, so the seed changes nothing; kept for the protocol.

@@ -21,6 +21,13 @@ this measures whether the proxy shows the same and which input treatment removes
              footprint (CoordConv, Liu et al. 2018; encoder.footprint_coordinates)
   sectors    RiderConfig.grid_sector_distances: beside the learned features, per sector the
              footprint distance of the nearest tall known grid cell (encoder.grid_sector_distances)
+  local      not T_u: a small stride-1 convolution over the grid alone scores each cell as
+             obstacle or not, and each sector's clearance is the fixed geometric read-out of
+             those scores (the nearest scored cell's footprint distance); fitted end to end on
+             the same labels. Position-equivariant by construction, where T_u's flatten and
+             fully connected layers learn each place in the grid separately
+  local-fused RiderConfig.grid_local_clearance: T_u with that scorer's 8 read-outs among its
+             fused features and the scorer's own loss beside the head's; the head reads z
 
 With `--extra` a variant also fits on urban *train* episodes of approaches that pass beside
 obstacles (`--collect-side N` writes them): whether that coverage, which the shipped run's
@@ -54,14 +61,15 @@ from rider_bench.methods.rider.diagnostics import (  # noqa: E402
     nearest_depth_above_horizon,
     r_squared,
 )
-from rider_bench.methods.rider.encoder import TraversabilityEncoder  # noqa: E402
+from rider_bench.methods.rider.encoder import LocalClearance, TraversabilityEncoder  # noqa: E402
 from rider_bench.methods.rider.features import encoder_inputs  # noqa: E402
 
 REPLAY = Path("results/scratch/rider_clean_episodes")
 EVAL_SET = Path("results/scratch/encoder_eval_frames")
 SIDE_SET = Path("results/scratch/encoder_side_approaches")  # urban train, `--collect-side`
 FRONT = [7, 0, 1]
-VARIANTS = ("shipped", "baseline", "dropout", "grid-only", "augment", "coord", "sectors")
+VARIANTS = ("shipped", "baseline", "dropout", "grid-only", "augment", "coord", "sectors", "local",
+            "local-fused")
 
 
 def collect_side_approaches(episodes: int, seed: int) -> None:
@@ -126,6 +134,17 @@ class ClearanceProxy(nn.Module):
         return torch.sigmoid(self.head(self.encoder(image, grid, state).mean))
 
 
+class LocalOnly(nn.Module):
+    """The `local` variant: `encoder.LocalClearance` alone, its read-out the prediction."""
+
+    def __init__(self, cfg: RiderConfig) -> None:
+        super().__init__()
+        self.local = LocalClearance(cfg.clearance_cap)
+
+    def forward(self, image, grid, state):
+        return self.local(grid)
+
+
 def load_frames(paths: list[Path], stride: int) -> dict[str, np.ndarray]:
     keys = ("rgb", "depth", "elevation", "known", "state", "clearance")
     parts: dict[str, list] = {k: [] for k in keys}
@@ -178,8 +197,10 @@ def fit_and_measure(variant: str, updates: int, stride: int, batch: int, seed: i
     train = load_frames(saved_episodes(REPLAY) + (saved_episodes(SIDE_SET) if extra else []), stride)
     print(f"{len(train['state'])} replay frames loaded in {time.time() - t0:.0f} s", flush=True)
     target = np.minimum(train["clearance"], cfg.clearance_cap) / cfg.clearance_cap
-    model = ClearanceProxy(dataclasses.replace(cfg, grid_coordinates=variant == "coord",
-                                               grid_sector_distances=variant == "sectors"))
+    model = LocalOnly(cfg) if variant == "local" else ClearanceProxy(dataclasses.replace(
+        cfg, grid_coordinates=variant == "coord", grid_sector_distances=variant == "sectors",
+        grid_local_clearance=variant == "local-fused"))
+    scorer = model.encoder.local if isinstance(model, ClearanceProxy) else None
     opt = torch.optim.Adam(model.parameters(), lr=cfg.model_lr)
     eval_recs = [load_episode(p) for p in saved_episodes(EVAL_SET)]
     history = []
@@ -189,7 +210,10 @@ def fit_and_measure(variant: str, updates: int, stride: int, batch: int, seed: i
                                             train["known"][idx], train["state"][idx], cfg.depth_range,
                                             cfg.elevation_scale)
         pred = model(treat(image, variant, gen), grid, state)
-        loss = (pred - torch.as_tensor(target[idx], dtype=torch.float32)).pow(2).mean()
+        label = torch.as_tensor(target[idx], dtype=torch.float32)
+        loss = (pred - label).pow(2).mean()
+        if scorer is not None:  # local-fused: the scorer's own loss, as in world_model_losses
+            loss = loss + (scorer(grid) - label).pow(2).mean()
         opt.zero_grad()
         loss.backward()
         opt.step()

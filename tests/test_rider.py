@@ -492,3 +492,27 @@ def test_grid_sector_distances_read_the_nearest_tall_cell_of_each_sector():
     assert torch.all(out[1] == 5.0)
     enc = TraversabilityEncoder(replace(SMALL, grid_sector_distances=True))
     assert enc(torch.zeros(2, 4, 48, 64), grid, torch.zeros(2, 15)).mean.shape == (2, SMALL.latent_dim)
+
+
+def test_local_clearance_scores_cells_and_fits_the_labels_through_its_own_loss():
+    from rider_bench.methods.rider.encoder import LocalClearance
+
+    cfg = replace(SMALL, grid_local_clearance=True)
+    model = WorldModel(cfg)
+    batch = synthetic_batch(np.random.default_rng(0), 4, cfg.window)
+    losses = world_model_losses(model, batch, cfg, None)
+    assert "local_clearance" in losses and torch.isfinite(losses["local_clearance"])
+    losses["total"].backward()
+    assert model.encoder.local.net[0].weight.grad.abs().sum() > 0  # the scorer learns from its loss
+    # The read-out: a cell scored as obstacle 1.25 m ahead counts at its footprint distance (0.5 m).
+    logits = torch.full((1, 1, 32, 32), -20.0)  # open ground everywhere ...
+    logits[0, 0, 18, 16] = 20.0  # ... but one cell, 1.25 m ahead and 0.25 m left of the centre
+    scorer = LocalClearance(cap=5.0)
+    scorer.net = torch.nn.Conv2d(2, 1, 1)  # passes the first channel through as the logits
+    with torch.no_grad():
+        scorer.net.weight.copy_(torch.tensor([1.0, 0.0]).reshape(1, 2, 1, 1))
+        scorer.net.bias.zero_()
+    with torch.no_grad():
+        scored = scorer(torch.cat([logits, torch.zeros_like(logits)], dim=1)) * 5.0
+    assert scored[0, 0] == pytest.approx(0.5, abs=1e-3)
+    assert torch.allclose(scored[0, 1:], torch.full((7,), 5.0), atol=1e-3)

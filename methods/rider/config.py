@@ -18,7 +18,7 @@ CHECKPOINT_FORMAT = 2  # bump when the saved layout or the network shapes change
 ACTOR_GRADIENTS = ("dynamics", "reinforce")
 # Fields added after the shipped checkpoint was saved, with the value a checkpoint without them
 # is read with (the networks it was trained as); at that value they stay out of a trial's key.
-ADDED_FIELDS = {"grid_coordinates": False, "grid_sector_distances": False}
+ADDED_FIELDS = {"grid_coordinates": False, "grid_sector_distances": False, "grid_local_clearance": False}
 # Older still: before `dynamics_residual` D_v predicted z' itself.
 LEGACY_FIELDS = {"dynamics_residual": False, **ADDED_FIELDS}
 # Fields that fix the networks' shapes or what their outputs mean: a checkpoint keeps its own.
@@ -26,7 +26,7 @@ SHAPE_FIELDS = ("latent_dim", "min_std", "max_std", "image_channels", "elevation
                 "state_hidden", "depth_range", "elevation_scale", "gru_hidden", "head_hidden",
                 "clearance_cap", "failure_horizon", "ttc_cap", "actor_hidden", "critic_hidden", "max_speed",
                 "max_omega", "reverse_fraction", "model_hz", "goal_feature_range", "dynamics_residual",
-                "grid_coordinates", "grid_sector_distances")
+                "grid_coordinates", "grid_sector_distances", "grid_local_clearance")
 
 
 @dataclass(frozen=True)
@@ -44,6 +44,9 @@ class RiderConfig:
     # Per sector, the footprint distance of the nearest tall known cell of the elevation grid,
     # beside T_u's learned features (encoder.grid_sector_distances); measured as above.
     grid_sector_distances: bool = False
+    # The same 8 read-outs from a learned, position-equivariant cell scorer with its own loss
+    # on the clearance labels (encoder.LocalClearance); measured as above.
+    grid_local_clearance: bool = False
     embed_dim: int = 192  # encoder's fused feature size before the Gaussian
     state_hidden: int = 64  # MLP width over RobotState.vector()
     depth_range: float = 10.0  # metres (the camera's range); depth is divided by this and clipped to [0, 1]

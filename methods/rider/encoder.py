@@ -7,7 +7,11 @@ has three constant channels more: each cell's robot-frame x and y and its distan
 footprint (CoordConv, Liu et al. 2018; docs/rider.md, "Close range"). With
 `cfg.grid_sector_distances` the fused features also get, per 45-degree sector, the distance from
 the footprint to the nearest known cell taller than `TALL_CELL` (a fixed geometric reading of
-the robot's own elevation map, not a label).
+the robot's own elevation map, not a label). With `cfg.grid_local_clearance` they come from a
+learned `LocalClearance` instead: 3x3 convolutions score each grid cell as obstacle or not and
+the same geometric read-out turns the scores into 8 clearances, fitted to the clearance labels
+by their own loss (losses.world_model_losses); it generalises to the eval map where the
+flattened features do not (docs/rider.md, "Close range").
 """
 
 from __future__ import annotations
@@ -71,6 +75,27 @@ def grid_sector_distances(grid: torch.Tensor, gap: torch.Tensor, in_sector: torc
     return per_sector.min(-1).values.clamp(max=cap) / cap
 
 
+class LocalClearance(nn.Module):
+    """(N, 2, 32, 32) grid -> (N, 8) clearance / cap per sector: per-cell obstacle scores p from
+    stride-1 3x3 convolutions, then per sector the min over its cells of gap + (cap - gap)(1 - p)
+    (a scored cell counts at its footprint distance, an unscored one as open ground). The same
+    weights at every cell: what it learns of an obstacle in one place holds in every place."""
+
+    def __init__(self, cap: float, width: int = 16) -> None:
+        super().__init__()
+        self.net = nn.Sequential(nn.Conv2d(2, width, 3, padding=1), nn.ELU(),
+                                 nn.Conv2d(width, width, 3, padding=1), nn.ELU(), nn.Conv2d(width, 1, 1))
+        self.register_buffer("gap", footprint_coordinates()[2].flatten() * 8.0, persistent=False)
+        self.register_buffer("in_sector", sector_of_cells(), persistent=False)
+        self.cap = cap
+
+    def forward(self, grid: torch.Tensor) -> torch.Tensor:
+        p = torch.sigmoid(self.net(grid[:, :2])).flatten(1)  # (N, 1024)
+        dist = self.gap + (self.cap - self.gap).clamp_min(0) * (1 - p)
+        outside = torch.full_like(dist[:, None, :], self.cap)
+        return torch.where(self.in_sector[None], dist[:, None, :], outside).min(-1).values / self.cap
+
+
 class TraversabilityEncoder(nn.Module):
     def __init__(self, cfg: RiderConfig) -> None:
         super().__init__()
@@ -79,6 +104,7 @@ class TraversabilityEncoder(nn.Module):
                              persistent=False)
         self.grid_net = _conv_stack(5 if cfg.grid_coordinates else 2, cfg.elevation_channels)
         self.sector_distances = cfg.grid_sector_distances
+        self.local = LocalClearance(cfg.clearance_cap) if cfg.grid_local_clearance else None
         if cfg.grid_sector_distances:
             self.register_buffer("gap", footprint_coordinates()[2] * 8.0, persistent=False)
             self.register_buffer("in_sector", sector_of_cells(), persistent=False)
@@ -87,7 +113,8 @@ class TraversabilityEncoder(nn.Module):
         image_out = 2 * cfg.image_channels * 6 * 8
         grid_out = 2 * cfg.elevation_channels * 4 * 4
         self.fuse = nn.Sequential(
-            nn.Linear(image_out + grid_out + cfg.state_hidden + (SECTORS if cfg.grid_sector_distances else 0),
+            nn.Linear(image_out + grid_out + cfg.state_hidden
+                      + SECTORS * (int(cfg.grid_sector_distances) + int(cfg.grid_local_clearance)),
                       cfg.embed_dim), nn.LayerNorm(cfg.embed_dim),
             nn.ELU(),
         )
@@ -103,5 +130,7 @@ class TraversabilityEncoder(nn.Module):
         parts = [self.image_net(image), self.grid_net(grid), self.state_net(state)]
         if self.sector_distances:
             parts.append(grid_sector_distances(grid, self.gap, self.in_sector, self.cap, self.tall))
+        if self.local is not None:
+            parts.append(self.local(grid))
         feats = torch.cat(parts, dim=-1)
         return self.to_latent(self.fuse(feats))

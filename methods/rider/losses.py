@@ -127,6 +127,11 @@ def world_model_losses(model: WorldModel, batch: SequenceBatch, cfg: RiderConfig
     with torch.no_grad():
         raw_kl = kl_divergence(post_next, prior1).mean()
     losses = {"total": total, "kl": kl_one, "kl_open": kl_open, "kl_raw": raw_kl, "entropy": entropy}
+    if model.encoder.local is not None:  # the cell scorer's own fit to the clearance labels
+        local = model.encoder.local(grid).reshape(b, length, -1)
+        target = (batch.clearance / cfg.clearance_cap).clamp(0.0, 1.0)
+        losses["local_clearance"] = F.mse_loss(local, target) * 8.0
+        losses["total"] = total + cfg.clearance_weight * losses["local_clearance"]
     losses.update({f"head_{k}": v for k, v in heads_post.items()})
     losses.update({f"open_head_{k}": v for k, v in heads_open.items()})
     return losses

@@ -10,7 +10,13 @@ farther than it is, split by whether the camera sees anything within 1 m). The s
 checkpoint misreads obstacles beside the front corner on eval (docs/rider.md, the crash trace);
 this measures whether the proxy shows the same and which input treatment removes it:
 
-  shipped    no fitting: the shipped checkpoint's T_u and clearance head, for reference
+Readers, nothing fitted (`--on-replay`: measured on every 4th replay episode instead):
+  shipped           the shipped checkpoint's T_u and clearance head, for reference
+  rule-ahead        a fixed rule: the nearest known grid cell over 0.3 m whose centre is ahead of
+                    the robot's centre, its nearest point's distance to the footprint
+  rule-sectors      the same per sector by the cell's bearing (encoder.grid_sector_distances)
+  shipped-min-rule  the minimum of the shipped reading and rule-sectors
+Fitted variants:
   baseline   the inputs as training gives them
   dropout    the camera image zeroed for 30 % of the frames of each batch (the elevation grid
              must carry what the camera cannot see)
@@ -61,15 +67,23 @@ from rider_bench.methods.rider.diagnostics import (  # noqa: E402
     nearest_depth_above_horizon,
     r_squared,
 )
-from rider_bench.methods.rider.encoder import LocalClearance, TraversabilityEncoder  # noqa: E402
+from rider_bench.methods.rider.encoder import (  # noqa: E402
+    TALL_CELL,
+    LocalClearance,
+    TraversabilityEncoder,
+    grid_sector_distances,
+)  # noqa: E402
 from rider_bench.methods.rider.features import encoder_inputs  # noqa: E402
+from rider_bench.planner import ELEVATION_RESOLUTION  # noqa: E402
+from rider_bench.sim.danger import HALF_LENGTH, HALF_WIDTH  # noqa: E402
 
 REPLAY = Path("results/scratch/rider_clean_episodes")
 EVAL_SET = Path("results/scratch/encoder_eval_frames")
 SIDE_SET = Path("results/scratch/encoder_side_approaches")  # urban train, `--collect-side`
 FRONT = [7, 0, 1]
-VARIANTS = ("shipped", "baseline", "dropout", "grid-only", "augment", "coord", "sectors", "local",
-            "local-fused")
+READERS = ("shipped", "rule-ahead", "rule-sectors", "shipped-min-rule")  # nothing fitted
+FITTED = ("baseline", "dropout", "grid-only", "augment", "coord", "sectors", "local", "local-fused")
+VARIANTS = READERS + FITTED
 
 
 def collect_side_approaches(episodes: int, seed: int) -> None:
@@ -173,19 +187,50 @@ def treat(image: torch.Tensor, variant: str, gen: torch.Generator) -> torch.Tens
     return image
 
 
-def measure_shipped() -> dict:
-    from rider_bench.methods.rider.checkpoint import load_checkpoint
-    from rider_bench.methods.rider.planner import DEFAULT_CHECKPOINT
+class FixedReading(nn.Module):
+    """The readings that need no fitting (the `READERS`), as (N, 8) clearance / cap."""
 
-    nets = load_checkpoint(DEFAULT_CHECKPOINT)
+    def __init__(self, reader: str, cfg: RiderConfig) -> None:
+        super().__init__()
+        from rider_bench.methods.rider.checkpoint import load_checkpoint
+        from rider_bench.methods.rider.encoder import footprint_coordinates, sector_of_cells
+        from rider_bench.methods.rider.planner import DEFAULT_CHECKPOINT
 
-    class ShippedReading(nn.Module):
-        def forward(self, image, grid, state):
-            return nets.model.state_heads(nets.model.encode(image, grid, state).mean).clearance
+        self.reader, self.cfg = reader, cfg
+        self.nets = load_checkpoint(DEFAULT_CHECKPOINT)
+        self.gap = footprint_coordinates()[2] * 8.0
+        self.in_sector = sector_of_cells()
+        # The cells' nearest points' distance to the footprint (not their centres'), for rule-ahead.
+        half = ELEVATION_RESOLUTION / 2
+        coords = footprint_coordinates() * 8.0
+        self.near_gap = torch.hypot((coords[0].abs() - half - HALF_LENGTH).clamp_min(0),
+                                    (coords[1].abs() - half - HALF_WIDTH).clamp_min(0))
+        self.ahead = coords[0] > 0
 
-    recs = [load_episode(p) for p in saved_episodes(EVAL_SET)]
-    return {"variant": "shipped", "eval_frames": int(sum(r.length for r in recs)),
-            "history": [measure(ShippedReading(), recs, nets.cfg)]}
+    def forward(self, image, grid, state):
+        cap, tall = self.cfg.clearance_cap, TALL_CELL / self.cfg.elevation_scale
+        model = self.nets.model
+        shipped = model.state_heads(model.encode(image, grid, state).mean).clearance
+        rule = grid_sector_distances(grid, self.gap, self.in_sector, cap, tall)
+        if self.reader == "shipped":
+            return shipped
+        if self.reader == "rule-sectors":
+            return rule
+        if self.reader == "shipped-min-rule":
+            return torch.minimum(shipped, rule)
+        # rule-ahead: one number, the nearest tall known cell ahead of the centre, in every sector
+        obstacle = (grid[:, 0] > tall) & (grid[:, 1] > 0) & self.ahead
+        nearest = torch.where(obstacle, self.near_gap, torch.full_like(self.near_gap, cap)).flatten(1).min(1)
+        return (nearest.values.clamp(max=cap) / cap)[:, None].expand(-1, 8)
+
+
+def measure_reader(reader: str, on_replay: bool) -> dict:
+    cfg = RiderConfig()
+    paths = saved_episodes(REPLAY)[::4] if on_replay else saved_episodes(EVAL_SET)
+    recs = [load_episode(p) for p in paths]
+    return {"variant": reader, "frames": "replay, every 4th episode" if on_replay else "eval set",
+            "eval_frames": int(sum(r.length for r in recs)),
+            "history": [measure(FixedReading(reader, cfg), recs, cfg)]}
 
 
 def fit_and_measure(variant: str, updates: int, stride: int, batch: int, seed: int, extra: bool) -> dict:
@@ -253,6 +298,8 @@ def main() -> None:
     parser.add_argument("--collect-side", type=int, default=0, metavar="EPISODES",
                         help="urban train episodes of approaches that pass beside obstacles")
     parser.add_argument("--extra", action="store_true", help="also fit on the --collect-side episodes")
+    parser.add_argument("--on-replay", action="store_true",
+                        help="a reader (no fitting) measured on every 4th replay episode, not the eval set")
     parser.add_argument("--variant", choices=VARIANTS)
     parser.add_argument("--updates", type=int, default=4000)
     parser.add_argument("--stride", type=int, default=2, help="every n-th replay frame")
@@ -266,12 +313,13 @@ def main() -> None:
     if args.collect_side:
         collect_side_approaches(args.collect_side, args.seed)
     if args.variant:
-        report = (measure_shipped() if args.variant == "shipped"
+        report = (measure_reader(args.variant, args.on_replay) if args.variant in READERS
                   else fit_and_measure(args.variant, args.updates, args.stride, args.batch, args.seed,
                                        args.extra))
         out = Path(args.out)
         out.mkdir(parents=True, exist_ok=True)
-        path = out / f"{args.variant}{'_extra' if args.extra else ''}_seed{args.seed}.json"
+        tag = ("_extra" if args.extra else "") + ("_on_replay" if args.on_replay else "")
+        path = out / f"{args.variant}{tag}_seed{args.seed}.json"
         path.write_text(json.dumps(report, indent=2))
         last = report["history"][-1]
         for row in last["close_range"]:

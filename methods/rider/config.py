@@ -45,8 +45,10 @@ class RiderConfig:
     # beside T_u's learned features (encoder.grid_sector_distances); measured as above.
     grid_sector_distances: bool = False
     # The same 8 read-outs from a learned, position-equivariant cell scorer with its own loss
-    # on the clearance labels (encoder.LocalClearance); measured as above.
-    grid_local_clearance: bool = False
+    # on the clearance labels (encoder.LocalClearance). On the proxy, urban eval frames: front
+    # clearance R^2 0.92 (0.83-0.85 without), obstacles within 0.3 m that the camera does not
+    # see read 1 m too far 10 % of the time (33 % without). Costs 2.5x per world-model update.
+    grid_local_clearance: bool = True
     embed_dim: int = 192  # encoder's fused feature size before the Gaussian
     state_hidden: int = 64  # MLP width over RobotState.vector()
     depth_range: float = 10.0  # metres (the camera's range); depth is divided by this and clipped to [0, 1]

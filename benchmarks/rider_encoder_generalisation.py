@@ -264,7 +264,7 @@ def fit_and_measure(variant: str, updates: int, stride: int, batch: int, seed: i
         opt.step()
         if step % 1000 == 0 or step == updates:
             row = {"update": step, "minutes": round((time.time() - t0) / 60, 1), "train_loss": loss.item(),
-                   **measure(model, eval_recs, cfg)}
+                   **measure(model, eval_recs, cfg, grid_only=variant == "grid-only")}
             history.append(row)
             shown = ("update", "minutes", "train_loss", "eval_front_r2")
             print(json.dumps({k: row[k] for k in shown}), flush=True)
@@ -275,14 +275,18 @@ def fit_and_measure(variant: str, updates: int, stride: int, batch: int, seed: i
 
 
 @torch.no_grad()
-def measure(model: ClearanceProxy, recs: list, cfg: RiderConfig) -> dict:
-    """Eval front-clearance R^2 and the close-range bins."""
+def measure(model: nn.Module, recs: list, cfg: RiderConfig, grid_only: bool = False) -> dict:
+    """Front-clearance R^2 (over the three front sectors) and the close-range bins (of their
+    minimum) of `model`'s (N, 8) clearance / cap on `recs`; `grid_only`: the image zeroed, as
+    that variant was fitted."""
     model.eval()
     pred, true, depth_min = [], [], []
     for rec in recs:
         a = rec.arrays
         image, grid, state = encoder_inputs(a["rgb"], a["depth"], a["elevation"], a["known"], a["state"],
                                             cfg.depth_range, cfg.elevation_scale)
+        if grid_only:
+            image = torch.zeros_like(image)
         pred.append(model(image, grid, state).numpy() * cfg.clearance_cap)
         true.append(np.minimum(a["clearance"], cfg.clearance_cap))
         depth_min.append(nearest_depth_above_horizon(a["depth"]))

@@ -465,11 +465,18 @@ def test_grid_coordinates_give_each_cell_its_place_and_older_checkpoints_load_wi
     z = enc(torch.zeros(3, 4, 48, 64), torch.zeros(3, 2, 32, 32), torch.zeros(3, 15))
     assert z.mean.shape == (3, SMALL.latent_dim)
     assert "coordinates" not in enc.state_dict()  # rebuilt, not saved
-    old = {k: v for k, v in SMALL.to_dict().items() if k not in ("grid_coordinates", "grid_sector_distances")}
-    read = RiderConfig.from_dict(old)
-    assert read.grid_coordinates is False and read.grid_sector_distances is False
+    from rider_bench.methods.rider.checkpoint import RiderNetworks
+    from rider_bench.methods.rider.config import ADDED_FIELDS
+
+    assert RiderConfig().grid_local_clearance is True  # new runs have the cell scorer ...
+    old = {k: v for k, v in SMALL.to_dict().items() if k not in ADDED_FIELDS}
+    read = RiderConfig.from_dict(old)  # ... a checkpoint saved before the fields has none of them
+    assert not (read.grid_coordinates or read.grid_sector_distances or read.grid_local_clearance)
+    assert not any(k.startswith("local.") for k in RiderNetworks.create(read).model.encoder.state_dict())
     assert read.key_dict() == old  # the same networks: the same trial key as before the fields
     assert replace(read, grid_sector_distances=True).key_dict()["grid_sector_distances"] is True
+    # Resuming it with today's code keeps its networks (the scorer stays off).
+    assert read.with_training_settings_of(RiderConfig()).grid_local_clearance is False
 
 
 def test_grid_sector_distances_read_the_nearest_tall_cell_of_each_sector():
@@ -502,8 +509,15 @@ def test_local_clearance_scores_cells_and_fits_the_labels_through_its_own_loss()
     batch = synthetic_batch(np.random.default_rng(0), 4, cfg.window)
     losses = world_model_losses(model, batch, cfg, None)
     assert "local_clearance" in losses and torch.isfinite(losses["local_clearance"])
-    losses["total"].backward()
-    assert model.encoder.local.net[0].weight.grad.abs().sum() > 0  # the scorer learns from its loss
+    # The scorer's loss is in the objective, at the clearance weight: the total without it is
+    # what the same model gives with the loss left out.
+    without = world_model_losses(model, batch, replace(cfg, clearance_weight=0.0), None)
+    clearance_terms = losses["head_clearance"] + cfg.open_loop_head_weight * losses["open_head_clearance"]
+    assert (losses["total"] - without["total"]).item() == pytest.approx(
+        (cfg.clearance_weight * (clearance_terms + losses["local_clearance"])).item(), rel=1e-4, abs=1e-6)
+    model.zero_grad()
+    losses["local_clearance"].backward()
+    assert model.encoder.local.net[0].weight.grad.abs().sum() > 0  # and reaches its weights
     # The read-out: a cell scored as obstacle 1.25 m ahead counts at its footprint distance (0.5 m).
     logits = torch.full((1, 1, 32, 32), -20.0)  # open ground everywhere ...
     logits[0, 0, 18, 16] = 20.0  # ... but one cell, 1.25 m ahead and 0.25 m left of the centre

@@ -26,7 +26,7 @@ SHAPE_FIELDS = ("latent_dim", "min_std", "max_std", "image_channels", "elevation
                 "state_hidden", "depth_range", "elevation_scale", "gru_hidden", "head_hidden",
                 "clearance_cap", "failure_horizon", "ttc_cap", "actor_hidden", "critic_hidden", "max_speed",
                 "max_omega", "reverse_fraction", "model_hz", "goal_feature_range", "dynamics_residual",
-                "grid_coordinates", "grid_sector_distances", "grid_local_clearance")
+                *ADDED_FIELDS)
 
 
 @dataclass(frozen=True)
@@ -44,10 +44,11 @@ class RiderConfig:
     # Per sector, the footprint distance of the nearest tall known cell of the elevation grid,
     # beside T_u's learned features (encoder.grid_sector_distances); measured as above.
     grid_sector_distances: bool = False
-    # The same 8 read-outs from a learned, position-equivariant cell scorer with its own loss
-    # on the clearance labels (encoder.LocalClearance). On the proxy, urban eval frames: front
-    # clearance R^2 0.92 (0.83-0.85 without), obstacles within 0.3 m that the camera does not
-    # see read 1 m too far 10 % of the time (33 % without). Costs 2.5x per world-model update.
+    # 8 such read-outs from a learned, position-equivariant cell scorer with its own loss on
+    # the clearance labels (encoder.LocalClearance). On the proxy, urban eval frames: front
+    # clearance R^2 0.92 (0.83-0.85 without); obstacles within 0.3 m that the camera does not
+    # see read 1 m or more too far in 10 % of frames (33 % without). A world-model update costs
+    # about 2.6-3x as much (docs/rider.md, "Close range").
     grid_local_clearance: bool = True
     embed_dim: int = 192  # encoder's fused feature size before the Gaussian
     state_hidden: int = 64  # MLP width over RobotState.vector()

@@ -133,7 +133,8 @@ class NearMissPolicy:
     or (one time in four) does not react, then picks the next obstacle ahead: approaches that end
     well and ones that end in contact, the data D_v needs to foresee a collision. With
     `aim_offset` > 0 each approach aims up to that far beside the obstacle (uniform, either
-    side), so some pass it with the front corner or the flank, out of the camera's view.
+    side; the aim point is taken afresh each step, so close in the robot curves round to the
+    obstacle's side), so the front corner or the flank meets it, out of the camera's view.
     Privileged (reads the true obstacles, like the expert); collection only."""
 
     name = "near_miss"

@@ -115,7 +115,9 @@ CLOSE_RANGE_BINS = ((0.0, 0.3), (0.3, 1.0), (1.0, 2.0), (2.0, float("inf")))  # 
 
 def _rows_above_horizon(cfg: SensorConfig = SensorConfig()) -> int:
     """Image rows that look above the horizon (the camera is pitched down): the only rows in
-    which a near depth is an obstacle and not the ground in front of the bumper."""
+    which a near depth is an obstacle and not the ground in front of the bumper. Linear in the
+    angle (14 rows, as the pinhole model gives too) and for a level robot; an obstacle lower than
+    the camera (0.35 m) never reaches these rows, so it counts as not seen."""
     half = cfg.camera_vfov_deg / 2
     return int(CAMERA_SHAPE[0] * (half - cfg.camera_pitch_deg) / cfg.camera_vfov_deg)
 

@@ -7,11 +7,12 @@ has three constant channels more: each cell's robot-frame x and y and its distan
 footprint (CoordConv, Liu et al. 2018; docs/rider.md, "Close range"). With
 `cfg.grid_sector_distances` the fused features also get, per 45-degree sector, the distance from
 the footprint to the nearest known cell taller than `TALL_CELL` (a fixed geometric reading of
-the robot's own elevation map, not a label). With `cfg.grid_local_clearance` they come from a
-learned `LocalClearance` instead: 3x3 convolutions score each grid cell as obstacle or not and
-the same geometric read-out turns the scores into 8 clearances, fitted to the clearance labels
-by their own loss (losses.world_model_losses); it generalises to the eval map where the
-flattened features do not (docs/rider.md, "Close range").
+the robot's own elevation map, not a label). With `cfg.grid_local_clearance` the fused
+features get 8 such read-outs from a learned `LocalClearance`: 3x3 convolutions score each grid
+cell as obstacle or not and the same geometric read-out turns the scores into 8 clearances,
+fitted to the clearance labels by their own loss (losses.world_model_losses). On a supervised
+proxy it read close obstacles on the eval map that the flattened features misread
+(docs/rider.md, "Close range").
 """
 
 from __future__ import annotations
@@ -36,14 +37,20 @@ def _conv_stack(in_ch: int, width: int) -> nn.Sequential:
     )
 
 
-def footprint_coordinates() -> torch.Tensor:
-    """(3, 32, 32): each elevation cell's robot-frame x and y and its distance to the footprint
-    box, in units of 8 m (the grid's half-width). A convolution sees a cell and its neighbours,
-    not where they are; with these it can tell a tall cell beside the bumper from one 2 m away."""
+def _cell_centres() -> tuple[torch.Tensor, torch.Tensor]:
+    """(32, 32) robot-frame x and y in metres of each elevation cell's centre (rows: x forward)."""
     rows, cols = ELEVATION_SHAPE
     x = (torch.arange(rows) - (rows - 1) / 2) * ELEVATION_RESOLUTION
     y = (torch.arange(cols) - (cols - 1) / 2) * ELEVATION_RESOLUTION
-    xx, yy = torch.meshgrid(x, y, indexing="ij")
+    return torch.meshgrid(x, y, indexing="ij")
+
+
+def footprint_coordinates() -> torch.Tensor:
+    """(3, 32, 32): each elevation cell's robot-frame x and y and its centre's distance to the
+    footprint box, in units of 8 m (the grid's half-width). A convolution sees a cell and its
+    neighbours, not where they are; with these it can tell a tall cell beside the bumper from
+    one 2 m away."""
+    xx, yy = _cell_centres()
     gap = torch.hypot((xx.abs() - HALF_LENGTH).clamp_min(0), (yy.abs() - HALF_WIDTH).clamp_min(0))
     return torch.stack([xx, yy, gap]) / 8.0
 
@@ -55,31 +62,34 @@ SECTORS = 8
 def sector_of_cells() -> torch.Tensor:
     """(8, 32*32) bool: which 45-degree sector (centred on k*45 deg ccw from forward, as the
     clearance labels) each elevation cell's centre lies in, seen from the robot's centre."""
-    rows, cols = ELEVATION_SHAPE
-    x = (torch.arange(rows) - (rows - 1) / 2) * ELEVATION_RESOLUTION
-    y = (torch.arange(cols) - (cols - 1) / 2) * ELEVATION_RESOLUTION
-    xx, yy = torch.meshgrid(x, y, indexing="ij")
+    xx, yy = _cell_centres()
     width = 2 * torch.pi / SECTORS
     sector = torch.floor(((torch.atan2(yy, xx) + width / 2) % (2 * torch.pi)) / width).long() % SECTORS
     return sector.reshape(1, -1) == torch.arange(SECTORS).reshape(-1, 1)
 
 
+def sector_readout(dist: torch.Tensor, in_sector: torch.Tensor, cap: float) -> torch.Tensor:
+    """(N, 32*32) per-cell distances in metres -> (N, 8) in [0, 1]: each sector's nearest, over cap."""
+    outside = torch.full_like(dist[:, None, :], cap)
+    return torch.where(in_sector[None], dist[:, None, :], outside).min(-1).values.clamp(max=cap) / cap
+
+
 def grid_sector_distances(grid: torch.Tensor, gap: torch.Tensor, in_sector: torch.Tensor, cap: float,
                           tall: float) -> torch.Tensor:
-    """(N, 8) in [0, 1]: per sector, the footprint distance (`gap`, (32, 32) metres) of the
-    nearest known cell of the encoder's grid input (N, 2+, 32, 32) taller than `tall` (in the
-    grid's units), over `cap`; 1 where there is none."""
-    obstacle = (grid[:, 0] > tall) & (grid[:, 1] > 0)
-    dist = torch.where(obstacle, gap, torch.full_like(gap, cap)).flatten(1)  # (N, 1024)
-    per_sector = torch.where(in_sector[None], dist[:, None, :], torch.full_like(dist[:, None, :], cap))
-    return per_sector.min(-1).values.clamp(max=cap) / cap
+    """(N, 8) in [0, 1]: per sector, the footprint distance (`gap`, 32x32 metres) of the nearest
+    known cell of the encoder's grid input (N, 2+, 32, 32) taller than `tall` (in the grid's
+    units), over `cap`; 1 where there is none."""
+    obstacle = ((grid[:, 0] > tall) & (grid[:, 1] > 0)).flatten(1)
+    gap = gap.flatten()
+    return sector_readout(torch.where(obstacle, gap, torch.full_like(gap, cap)), in_sector, cap)
 
 
 class LocalClearance(nn.Module):
-    """(N, 2, 32, 32) grid -> (N, 8) clearance / cap per sector: per-cell obstacle scores p from
-    stride-1 3x3 convolutions, then per sector the min over its cells of gap + (cap - gap)(1 - p)
-    (a scored cell counts at its footprint distance, an unscored one as open ground). The same
-    weights at every cell: what it learns of an obstacle in one place holds in every place."""
+    """(N, 2+, 32, 32) grid -> (N, 8) clearance / cap per sector: per-cell obstacle scores p from
+    stride-1 3x3 convolutions of the height and known channels, then per sector the min over its
+    cells of gap + (cap - gap)(1 - p) (a scored cell counts at its footprint distance, an
+    unscored one as open ground). The same weights at every cell: what it learns of an obstacle
+    in one place holds in every place."""
 
     def __init__(self, cap: float, width: int = 16) -> None:
         super().__init__()
@@ -92,8 +102,7 @@ class LocalClearance(nn.Module):
     def forward(self, grid: torch.Tensor) -> torch.Tensor:
         p = torch.sigmoid(self.net(grid[:, :2])).flatten(1)  # (N, 1024)
         dist = self.gap + (self.cap - self.gap).clamp_min(0) * (1 - p)
-        outside = torch.full_like(dist[:, None, :], self.cap)
-        return torch.where(self.in_sector[None], dist[:, None, :], outside).min(-1).values / self.cap
+        return sector_readout(dist, self.in_sector, self.cap)
 
 
 class TraversabilityEncoder(nn.Module):
@@ -123,14 +132,18 @@ class TraversabilityEncoder(nn.Module):
         self.to_latent = GaussianLayer(cfg.embed_dim, cfg.latent_dim, cfg.min_std, cfg.max_std,
                                        init_std_logit=-3.0)
 
-    def forward(self, image: torch.Tensor, grid: torch.Tensor, state: torch.Tensor) -> Gaussian:
-        """image (N,4,48,64), grid (N,2,32,32), state (N,15) -> Gaussian over z (N,q)."""
+    def forward(self, image: torch.Tensor, grid: torch.Tensor, state: torch.Tensor,
+                with_local: bool = False) -> Gaussian | tuple[Gaussian, torch.Tensor | None]:
+        """image (N,4,48,64), grid (N,2,32,32), state (N,15) -> Gaussian over z (N,q); with
+        `with_local`, also the LocalClearance read-outs (N, 8) it fused (None without one), for
+        their own loss."""
         if self.coordinates is not None:
             grid = torch.cat([grid, self.coordinates.expand(len(grid), -1, -1, -1)], dim=1)
         parts = [self.image_net(image), self.grid_net(grid), self.state_net(state)]
         if self.sector_distances:
             parts.append(grid_sector_distances(grid, self.gap, self.in_sector, self.cap, self.tall))
-        if self.local is not None:
-            parts.append(self.local(grid))
-        feats = torch.cat(parts, dim=-1)
-        return self.to_latent(self.fuse(feats))
+        local = self.local(grid) if self.local is not None else None
+        if local is not None:
+            parts.append(local)
+        z = self.to_latent(self.fuse(torch.cat(parts, dim=-1)))
+        return (z, local) if with_local else z

@@ -92,7 +92,7 @@ def world_model_losses(model: WorldModel, batch: SequenceBatch, cfg: RiderConfig
     b, length = batch.shape
     image, grid, state = encoder_inputs(batch.rgb, batch.depth, batch.elevation, batch.known, batch.state,
                                         cfg.depth_range, cfg.elevation_scale)
-    post_flat = model.encode(image, grid, state)
+    post_flat, local = model.encoder(image, grid, state, with_local=True)
     post = Gaussian(post_flat.mean.reshape(b, length, -1), post_flat.std.reshape(b, length, -1))
     z_post = post.mean
     # Eq. (1)'s KL trains D_v toward T_u and nothing else: T_u's side and D_v's inputs are
@@ -127,10 +127,9 @@ def world_model_losses(model: WorldModel, batch: SequenceBatch, cfg: RiderConfig
     with torch.no_grad():
         raw_kl = kl_divergence(post_next, prior1).mean()
     losses = {"total": total, "kl": kl_one, "kl_open": kl_open, "kl_raw": raw_kl, "entropy": entropy}
-    if model.encoder.local is not None:  # the cell scorer's own fit to the clearance labels
-        local = model.encoder.local(grid).reshape(b, length, -1)
+    if local is not None:  # the cell scorer's own fit to the clearance labels
         target = (batch.clearance / cfg.clearance_cap).clamp(0.0, 1.0)
-        losses["local_clearance"] = F.mse_loss(local, target) * 8.0
+        losses["local_clearance"] = F.mse_loss(local.reshape(b, length, -1), target) * 8.0
         losses["total"] = total + cfg.clearance_weight * losses["local_clearance"]
     losses.update({f"head_{k}": v for k, v in heads_post.items()})
     losses.update({f"open_head_{k}": v for k, v in heads_open.items()})

@@ -11,7 +11,7 @@ checkpoint misreads obstacles beside the front corner on eval (docs/rider.md, th
 this measures whether the proxy shows the same and which input treatment removes it:
 
 Readers, nothing fitted (`--on-replay`: measured on every 4th replay episode instead):
-  shipped           the shipped checkpoint's T_u and clearance head, for reference
+  shipped           the shipped checkpoint's T_u and clearance head (or --checkpoint's), for reference
   rule-ahead        a fixed rule: the nearest known grid cell over 0.3 m whose centre is ahead of
                     the robot's centre, its nearest point's distance to the footprint
   rule-sectors      the same per sector by the cell's bearing (encoder.grid_sector_distances)
@@ -190,14 +190,14 @@ def treat(image: torch.Tensor, variant: str, gen: torch.Generator) -> torch.Tens
 class FixedReading(nn.Module):
     """The readings that need no fitting (the `READERS`), as (N, 8) clearance / cap."""
 
-    def __init__(self, reader: str, cfg: RiderConfig) -> None:
+    def __init__(self, reader: str, cfg: RiderConfig, checkpoint: Path | None = None) -> None:
         super().__init__()
         from rider_bench.methods.rider.checkpoint import load_checkpoint
         from rider_bench.methods.rider.encoder import footprint_coordinates, sector_of_cells
         from rider_bench.methods.rider.planner import DEFAULT_CHECKPOINT
 
         self.reader, self.cfg = reader, cfg
-        self.nets = load_checkpoint(DEFAULT_CHECKPOINT)
+        self.nets = load_checkpoint(checkpoint or DEFAULT_CHECKPOINT)
         self.gap = footprint_coordinates()[2] * 8.0
         self.in_sector = sector_of_cells()
         # The cells' nearest points' distance to the footprint (not their centres'), for rule-ahead.
@@ -224,13 +224,14 @@ class FixedReading(nn.Module):
         return (nearest.values.clamp(max=cap) / cap)[:, None].expand(-1, 8)
 
 
-def measure_reader(reader: str, on_replay: bool) -> dict:
+def measure_reader(reader: str, on_replay: bool, checkpoint: Path | None = None) -> dict:
     cfg = RiderConfig()
     paths = saved_episodes(REPLAY)[::4] if on_replay else saved_episodes(EVAL_SET)
     recs = [load_episode(p) for p in paths]
     return {"variant": reader, "frames": "replay, every 4th episode" if on_replay else "eval set",
             "eval_frames": int(sum(r.length for r in recs)),
-            "history": [measure(FixedReading(reader, cfg), recs, cfg)]}
+            "checkpoint": str(checkpoint) if checkpoint else "shipped",
+            "history": [measure(FixedReading(reader, cfg, checkpoint), recs, cfg)]}
 
 
 def fit_and_measure(variant: str, updates: int, stride: int, batch: int, seed: int, extra: bool) -> dict:
@@ -305,6 +306,8 @@ def main() -> None:
     parser.add_argument("--on-replay", action="store_true",
                         help="a reader (no fitting) measured on every 4th replay episode, not the eval set")
     parser.add_argument("--variant", choices=VARIANTS)
+    parser.add_argument("--checkpoint", type=Path, default=None,
+                        help="the readers' RIDER checkpoint (default: the shipped one)")
     parser.add_argument("--updates", type=int, default=4000)
     parser.add_argument("--stride", type=int, default=2, help="every n-th replay frame")
     parser.add_argument("--batch", type=int, default=64)
@@ -317,12 +320,13 @@ def main() -> None:
     if args.collect_side:
         collect_side_approaches(args.collect_side, args.seed)
     if args.variant:
-        report = (measure_reader(args.variant, args.on_replay) if args.variant in READERS
+        report = (measure_reader(args.variant, args.on_replay, args.checkpoint) if args.variant in READERS
                   else fit_and_measure(args.variant, args.updates, args.stride, args.batch, args.seed,
                                        args.extra))
         out = Path(args.out)
         out.mkdir(parents=True, exist_ok=True)
-        tag = ("_extra" if args.extra else "") + ("_on_replay" if args.on_replay else "")
+        tag = (("_extra" if args.extra else "") + ("_on_replay" if args.on_replay else "")
+               + (f"_{args.checkpoint.stem}" if args.checkpoint else ""))
         path = out / f"{args.variant}{tag}_seed{args.seed}.json"
         path.write_text(json.dumps(report, indent=2))
         last = report["history"][-1]

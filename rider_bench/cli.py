@@ -364,7 +364,8 @@ def train(
     budget: str | None = typer.Option(None, "--budget", show_default=False,
                                       help="One of the trainer's budgets (built-ins: quick for tests, "
                                       "full for the shipped weights, the default)."),
-    out: Path | None = typer.Option(None, "--out", help="Checkpoint path (default: the shipped path)."),
+    out: Path | None = typer.Option(None, "--out", help="Checkpoint path (default: the shipped path; "
+                                    "with --resume, the resumed checkpoint)."),
     seed: int = typer.Option(0, "--seed", min=0),
     progress: bool = typer.Option(True, "--progress/--no-progress"),
     resume: Path | None = typer.Option(None, "--resume", help="Continue the interrupted run that wrote "

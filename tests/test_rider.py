@@ -306,6 +306,18 @@ def test_a_resumed_run_keeps_the_checkpoint_shapes_and_takes_the_code_training_s
     assert resumed.actor_entropy == 3e-4 and resumed.kl_weight == current.kl_weight  # the code's
 
 
+def test_a_resumed_run_writes_where_it_resumed_unless_told_otherwise(tmp_path):
+    from rider_bench.methods.rider.config import get_budget
+    from rider_bench.methods.rider.planner import DEFAULT_CHECKPOINT
+    from rider_bench.methods.rider.trainer import _default_paths, episode_folder
+
+    full, run = get_budget("full"), tmp_path / "run.pt"
+    assert _default_paths(full, None, run) == (run, tmp_path / "run_log.csv")  # not the shipped file
+    assert episode_folder(_default_paths(full, None, run)[0]).name == "run_episodes"
+    assert _default_paths(full, None)[0] == DEFAULT_CHECKPOINT
+    assert _default_paths(full, tmp_path / "other.pt", run)[0] == tmp_path / "other.pt"
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("select", [False, True])
 def test_stop_diagnosis_scores_every_command_from_the_shipped_checkpoint(select):

@@ -154,7 +154,11 @@ class Learner:
         return rows
 
 
-def _default_paths(budget: Budget, out: Path | None) -> tuple[Path, Path]:
+def _default_paths(budget: Budget, out: Path | None, resume: Path | None = None) -> tuple[Path, Path]:
+    """(checkpoint, log) of a run. A resumed run without `out` goes on writing the checkpoint it
+    resumes (and so keeps its log and episode folder), not the shipped path."""
+    if out is None and resume is not None:
+        out = resume
     if out is None:
         out = DEFAULT_CHECKPOINT if budget.name == "full" else Path(f"results/scratch/rider-{budget.name}.pt")
     out = Path(out)
@@ -198,7 +202,7 @@ def train(world: str | World = "urban", section: str = "train", budget: str = "f
     run's episode folder)."""
     torch.set_num_threads(1)
     plan = get_budget(budget)
-    out, log_path = _default_paths(plan, out)
+    out, log_path = _default_paths(plan, out, resume)
     cfg = RiderConfig()
     rng = np.random.default_rng(seed + (1 if resume else 0))
     gen = torch.Generator().manual_seed(seed + (1 if resume else 0))

@@ -144,8 +144,11 @@ class ClearanceProxy(nn.Module):
         self.head = nn.Sequential(nn.Linear(cfg.latent_dim, cfg.head_hidden), nn.ELU(),
                                   nn.Linear(cfg.head_hidden, 8))
 
-    def forward(self, image, grid, state):
-        return torch.sigmoid(self.head(self.encoder(image, grid, state).mean))
+    def forward(self, image, grid, state, with_local: bool = False):
+        """(N, 8) clearance / cap; with `with_local`, also the encoder's scorer read-outs (or None)."""
+        z, local = self.encoder(image, grid, state, with_local=True)
+        pred = torch.sigmoid(self.head(z.mean))
+        return (pred, local) if with_local else pred
 
 
 class LocalOnly(nn.Module):
@@ -210,14 +213,13 @@ class FixedReading(nn.Module):
     def forward(self, image, grid, state):
         cap, tall = self.cfg.clearance_cap, TALL_CELL / self.cfg.elevation_scale
         model = self.nets.model
-        shipped = model.state_heads(model.encode(image, grid, state).mean).clearance
-        rule = grid_sector_distances(grid, self.gap, self.in_sector, cap, tall)
-        if self.reader == "shipped":
-            return shipped
-        if self.reader == "rule-sectors":
-            return rule
-        if self.reader == "shipped-min-rule":
-            return torch.minimum(shipped, rule)
+        if self.reader in ("shipped", "shipped-min-rule"):
+            shipped = model.state_heads(model.encode(image, grid, state).mean).clearance
+            if self.reader == "shipped":
+                return shipped
+        if self.reader in ("rule-sectors", "shipped-min-rule"):
+            rule = grid_sector_distances(grid, self.gap, self.in_sector, cap, tall)
+            return rule if self.reader == "rule-sectors" else torch.minimum(shipped, rule)
         # rule-ahead: one number, the nearest tall known cell ahead of the centre, in every sector
         obstacle = (grid[:, 0] > tall) & (grid[:, 1] > 0) & self.ahead
         nearest = torch.where(obstacle, self.near_gap, torch.full_like(self.near_gap, cap)).flatten(1).min(1)
@@ -246,7 +248,6 @@ def fit_and_measure(variant: str, updates: int, stride: int, batch: int, seed: i
     model = LocalOnly(cfg) if variant == "local" else ClearanceProxy(dataclasses.replace(
         cfg, grid_coordinates=variant == "coord", grid_sector_distances=variant == "sectors",
         grid_local_clearance=variant == "local-fused"))
-    scorer = model.encoder.local if isinstance(model, ClearanceProxy) else None
     opt = torch.optim.Adam(model.parameters(), lr=cfg.model_lr)
     eval_recs = [load_episode(p) for p in saved_episodes(EVAL_SET)]
     history = []
@@ -255,11 +256,13 @@ def fit_and_measure(variant: str, updates: int, stride: int, batch: int, seed: i
         image, grid, state = encoder_inputs(train["rgb"][idx], train["depth"][idx], train["elevation"][idx],
                                             train["known"][idx], train["state"][idx], cfg.depth_range,
                                             cfg.elevation_scale)
-        pred = model(treat(image, variant, gen), grid, state)
+        image = treat(image, variant, gen)
+        pred, local = model(image, grid, state, with_local=True) if isinstance(model, ClearanceProxy) else (
+            model(image, grid, state), None)
         label = torch.as_tensor(target[idx], dtype=torch.float32)
         loss = (pred - label).pow(2).mean()
-        if scorer is not None:  # local-fused: the scorer's own loss, as in world_model_losses
-            loss = loss + (scorer(grid) - label).pow(2).mean()
+        if local is not None:  # local-fused: the scorer's own loss, as in world_model_losses
+            loss = loss + (local - label).pow(2).mean()
         opt.zero_grad()
         loss.backward()
         opt.step()

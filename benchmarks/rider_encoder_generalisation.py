@@ -74,13 +74,13 @@ from rider_bench.methods.rider.encoder import (  # noqa: E402
     grid_sector_distances,
 )  # noqa: E402
 from rider_bench.methods.rider.features import encoder_inputs  # noqa: E402
+from rider_bench.methods.rider.heads import FRONT_SECTORS as FRONT  # noqa: E402
 from rider_bench.planner import ELEVATION_RESOLUTION  # noqa: E402
 from rider_bench.sim.danger import HALF_LENGTH, HALF_WIDTH  # noqa: E402
 
 REPLAY = Path("results/scratch/rider_clean_episodes")
 EVAL_SET = Path("results/scratch/encoder_eval_frames")
 SIDE_SET = Path("results/scratch/encoder_side_approaches")  # urban train, `--collect-side`
-FRONT = [7, 0, 1]
 READERS = ("shipped", "rule-ahead", "rule-sectors", "shipped-min-rule")  # nothing fitted
 FITTED = ("baseline", "dropout", "grid-only", "augment", "coord", "sectors", "local", "local-fused")
 VARIANTS = READERS + FITTED

@@ -147,6 +147,32 @@ def test_imagined_progress_counts_until_the_harness_passes_the_waypoint():
     assert float(inside["r_goal"]) == 0.0  # past the switching distance the route has moved on
 
 
+def test_a_front_clearance_under_the_margin_counts_as_contact_in_rehearsals():
+    """With `clearance_contact_margin` on, an obstacle read 0.2 m ahead in a front sector makes the
+    step a likely failure even when the continuation head says safe; one to the side does not;
+    with the margin off (the default), only the continuation head counts."""
+    sure = torch.full((1,), 20.0)  # the continuation head: certainly no contact
+    open_ground = torch.ones(1, 8)
+    wall_ahead = open_ground.clone()
+    wall_ahead[0, 0] = 0.2 / 5.0  # front sector, 0.2 m of the 5-m cap
+    wall_beside = open_ground.clone()
+    wall_beside[0, 2] = 0.2 / 5.0  # left sector
+    weights, wp = (0.4, 0.2, 0.4), torch.tensor([[5.0, 0.0]])
+
+    def alive(clearance, cfg):
+        heads = HeadOutputs(clearance=clearance, obstacle=torch.zeros(1), continuation_logit=sure,
+                            speed=torch.zeros(1))
+        return float(step_reward(wp, wp, heads, weights, cfg)[1]["continuation"])
+
+    on = RiderConfig(clearance_contact_margin=0.8)
+    assert alive(wall_ahead, on) == pytest.approx(0.25, abs=1e-3)  # P(contact) = 1 - 0.2 / 0.8
+    assert alive(wall_beside, on) == pytest.approx(1.0, abs=1e-3)
+    assert alive(open_ground, on) == pytest.approx(1.0, abs=1e-3)
+    assert alive(wall_ahead, RiderConfig()) == pytest.approx(1.0, abs=1e-3)
+    assert "clearance_contact_margin" not in RiderConfig().key_dict()  # the shipped key is unchanged
+    assert on.key_dict()["clearance_contact_margin"] == 0.8
+
+
 def test_action_scaling_round_trips():
     a = torch.tensor([[-1.0, -1.0], [0.3, 0.2], [1.0, 1.0]])
     vw = scale_action(a, 3.0, 2.0, 0.25)

@@ -18,7 +18,8 @@ CHECKPOINT_FORMAT = 2  # bump when the saved layout or the network shapes change
 ACTOR_GRADIENTS = ("dynamics", "reinforce")
 # Fields added after the shipped checkpoint was saved, with the value a checkpoint without them
 # is read with (the networks it was trained as); at that value they stay out of a trial's key.
-ADDED_FIELDS = {"grid_coordinates": False, "grid_sector_distances": False, "grid_local_clearance": False}
+ADDED_FIELDS = {"grid_coordinates": False, "grid_sector_distances": False, "grid_local_clearance": False,
+                "clearance_contact_margin": 0.0}
 # Older still: before `dynamics_residual` D_v predicted z' itself.
 LEGACY_FIELDS = {"dynamics_residual": False, **ADDED_FIELDS}
 # Fields that fix the networks' shapes or what their outputs mean: a checkpoint keeps its own.
@@ -112,6 +113,14 @@ class RiderConfig:
     fail_penalty: float = 30.0  # reward at a predicted failure when fail_penalty_horizons is 0
     # (addition: the paper ends the episode; the 13 Dec run's 3.0 cost 2.5 steps of progress, and
     # its model ranked driving on into a car above braking)
+    # metres; 0 = off. In rehearsals an imagined front clearance (the clearance head's nearest of
+    # the three front sectors) under this margin also counts as a contact, from 0 at the margin to
+    # 1 at 0 m, beside the continuation head. Why: the continuation label ("contact within N
+    # steps") is learned under the collection policies, which mostly brake or swerve near an
+    # obstacle, so at 0.3-1 m ahead and over 1 m/s it reads P(contact) 0.12 on the replay (label
+    # 0.15), and the 17 Dec actor drove into a tree at 2-3 m/s with P(fail) <= 0.01 while its
+    # clearance head read 1.5 -> 0.8 m (docs/rider.md, "The cell-scorer run")
+    clearance_contact_margin: float = 0.0
     fail_penalty_horizons: float = 1.5  # a predicted failure costs this many horizons of full-speed
     # progress at the current lambda_1 (1.5 x 0.4 x 3 m/s x 15 steps = 27 in the last stage, 6.75 in
     # the first). A fixed 30 against lambda_1 = 0.1 (progress 0.3 a step) made the first stage's

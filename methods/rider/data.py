@@ -23,7 +23,7 @@ from rider_bench.worlds.world import World
 from .behavior import normalise_action
 from .config import RiderConfig
 from .features import frame_arrays
-from .heads import N_SECTORS, OBSTACLE_REWARD_FLOOR
+from .heads import FRONT_SECTORS, N_SECTORS, OBSTACLE_REWARD_FLOOR
 from .losses import SequenceBatch
 
 FAILURE_STATES = ("collision", "flip", "water")  # reasons that make the state itself a failure
@@ -54,7 +54,7 @@ class EpisodeRecord:
         the episode ended, so the continuation head's P(fail | state) is not inflated."""
         if not self.arrays:
             return np.zeros(0, dtype=np.int64)
-        front = self.arrays["clearance"][:, [7, 0, 1]].min(axis=1)
+        front = self.arrays["clearance"][:, FRONT_SECTORS].min(axis=1)
         return np.flatnonzero(front < DANGER_CLEARANCE)
 
 

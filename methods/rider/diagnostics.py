@@ -31,7 +31,7 @@ from .checkpoint import RiderNetworks, load_checkpoint
 from .config import RiderConfig
 from .data import Collector, EpisodeRecord, NearMissPolicy, NoisyExpertPolicy
 from .features import encoder_inputs
-from .heads import OBSTACLE_REWARD_FLOOR
+from .heads import FRONT_SECTORS, OBSTACLE_REWARD_FLOOR
 from .planner import DEFAULT_CHECKPOINT
 from .rehearsal import held_command_returns
 
@@ -94,7 +94,7 @@ def model_report(nets: RiderNetworks, episodes: list[EpisodeRecord]) -> dict:
                 err["latent"].append(float((zk[0] - z[t + k]).norm() / z.std(0).norm().clamp_min(1e-6)))
     heads = {}
     if head_pred["clearance"]:
-        front = [7, 0, 1]  # front-right, front, front-left sectors
+        front = FRONT_SECTORS
         heads["front_clearance"] = r_squared(np.concatenate(head_pred["clearance"])[:, front],
                                              np.concatenate(head_true["clearance"])[:, front])
     for k in head_pred:
@@ -131,7 +131,7 @@ def nearest_depth_above_horizon(depth: np.ndarray) -> np.ndarray:
 def close_range_report(nets: RiderNetworks, episodes: list[EpisodeRecord]) -> list[dict]:
     """`close_range_bins` of the heads' front clearance (the nearest of the three front sectors)
     over every frame of `episodes`."""
-    cfg, front = nets.cfg, [7, 0, 1]
+    cfg, front = nets.cfg, FRONT_SECTORS
     true, pred, depth_min = [], [], []
     for rec in episodes:
         if rec.length < 1:

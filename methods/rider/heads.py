@@ -26,6 +26,7 @@ from .dynamics import ACTION_DIM
 from .latent import mlp
 
 N_SECTORS = 8
+FRONT_SECTORS = [7, 0, 1]  # front-right, front, front-left: the three the robot drives into
 OBSTACLE_REWARD_FLOOR = -10.0  # eq. (2)'s r_obs labels are clipped here (a touching obstacle gives -10)
 
 
@@ -49,15 +50,14 @@ class RewardHeads(nn.Module):
         self.ttc = mlp(q + ACTION_DIM, h, 1)
 
     def reward_heads(self, z: torch.Tensor) -> HeadOutputs:
-        """Only what eq. (2) reads (obstacle, continuation; clearance and speed left empty): what
-        rehearsals need, in training and when planning at execution."""
-        empty = z.new_empty(0)
-        return HeadOutputs(clearance=empty, obstacle=-F.softplus(self.obstacle(z)).squeeze(-1),
-                           continuation_logit=self.continuation(z).squeeze(-1), speed=empty)
+        """Only what the imagined reward reads (obstacle, continuation, clearance; speed left
+        empty): what rehearsals need, in training and when planning at execution."""
+        return HeadOutputs(clearance=torch.sigmoid(self.clearance(z)),
+                           obstacle=-F.softplus(self.obstacle(z)).squeeze(-1),
+                           continuation_logit=self.continuation(z).squeeze(-1), speed=z.new_empty(0))
 
     def state_heads(self, z: torch.Tensor) -> HeadOutputs:
-        return replace(self.reward_heads(z), clearance=torch.sigmoid(self.clearance(z)),
-                       speed=self.speed(z).squeeze(-1))
+        return replace(self.reward_heads(z), speed=self.speed(z).squeeze(-1))
 
     def motion_step(self, z: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
         """(..., 3) normalised displacement (dx, dy in max_speed*dt units, dyaw in max_omega*dt)."""

@@ -19,7 +19,7 @@ import torch
 from .behavior import Actor, Critic
 from .config import RiderConfig
 from .features import goal_features
-from .heads import HeadOutputs
+from .heads import FRONT_SECTORS, HeadOutputs
 from .world_model import move_waypoint
 
 
@@ -61,9 +61,19 @@ def step_reward(waypoint: torch.Tensor, next_waypoint: torch.Tensor, next_heads:
     # odds by w; undo that here so the failure penalty uses calibrated probabilities (measured:
     # without this the actor learned to stand still, every move looking ~20x too risky).
     cont = torch.sigmoid(next_heads.continuation_logit + math.log(cfg.continuation_pos_weight))
+    if cfg.clearance_contact_margin > 0:
+        cont = cont * (1.0 - clearance_contact(next_heads.clearance, cfg))
     terms = {"r_goal": r_goal, "r_align": r_align, "r_obs": r_obs, "continuation": cont}
     parts = weighted_parts(terms, weights, cfg)
     return parts["goal"] + parts["align"] + parts["obstacle"] + parts["failure"], terms
+
+
+def clearance_contact(clearance: torch.Tensor, cfg: RiderConfig) -> torch.Tensor:
+    """(..., 8) clearance head outputs (fractions of the cap) -> (...,) P(contact) read from the
+    nearest of the three front sectors: 1 at 0 m, falling linearly to 0 at
+    `cfg.clearance_contact_margin` (`config.py` says why)."""
+    front = clearance[..., FRONT_SECTORS].amin(dim=-1) * cfg.clearance_cap
+    return (1.0 - front / cfg.clearance_contact_margin).clamp(0.0, 1.0)
 
 
 def weighted_parts(terms: dict[str, torch.Tensor], weights: tuple[float, float, float],

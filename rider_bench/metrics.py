@@ -170,7 +170,7 @@ def select_protocol(
     # Variants differ in route length and world digest: choose those per variant, the planner's
     # config and checkpoint across them, so that pooled rows never mix two checkpoints.
     sel = _per_variant(sel, lambda part, sub: _select_route_length(part, route_length, sub), notes)
-    sel = _select_latest_config(sel, notes, ("config_hash", "checkpoint_sha"))
+    sel = _select_latest_config(sel, notes, ("config_hash", "checkpoint_sha", "robot_model"))
     sel = _per_variant(sel, lambda part, sub: _select_latest_config(part, sub, ("world_hash",)), notes)
     return Selection(sel.reset_index(drop=True), notes)
 
@@ -221,9 +221,11 @@ def _select_route_length(sel: pd.DataFrame, route_length: float | None, notes: l
 
 
 def _select_latest_config(sel: pd.DataFrame, notes: list[str],
-                          columns: tuple[str, ...] = ("config_hash", "checkpoint_sha", "world_hash")
+                          columns: tuple[str, ...] = ("config_hash", "checkpoint_sha", "world_hash",
+                                                      "robot_model")
                           ) -> pd.DataFrame:
-    # world_hash: only where the store records one (a regenerated world must not mix with the old).
+    # world_hash, robot_model: only where the store records them (a regenerated world or another
+    # simulated robot must not mix with the old).
     identity = [c for c in columns if c in sel.columns]
     if sel.empty or not identity:
         return sel
@@ -240,7 +242,8 @@ def _select_latest_config(sel: pd.DataFrame, notes: list[str],
         for col, value in zip(identity, latest, strict=True):
             mask &= trials[col].fillna("").to_numpy() == value
         notes.append(
-            f"{planner}: {int((~mask).sum())} trials from an older config, checkpoint or world set aside"
+            f"{planner}: {int((~mask).sum())} trials from an older config, checkpoint, world or robot "
+            "set aside"
         )
         kept.append(trials[mask])
     return pd.concat(kept) if kept else sel

@@ -25,6 +25,7 @@ from rider_bench.executors import EXECUTORS, ExecutorOptions, default_workers
 from rider_bench.identity import KEY_COLUMNS, TrialKey, trial_seed, world_hash
 from rider_bench.registry import checkpoint_sha, config_hash, config_json, load_planner, resolve
 from rider_bench.schedule import ExpectedDurations, longest_first
+from rider_bench.sim.robot_model import ROBOT_MODEL
 from rider_bench.store import DEFAULT_DB, Store, TrialProvenance
 from rider_bench.suggest import unknown
 from rider_bench.trial import EpisodeConfig, TrialResult
@@ -107,7 +108,7 @@ def plan_trials(world: World, section: str, planners: list[_PlannerIdentity], tr
         for ident in planners:
             key = TrialKey(world.name, section, ident.label, ident.config_hash, ident.checkpoint_sha,
                            index, s, float(config.obs_hz), float(config.control_hz), route_length,
-                           fingerprint, variant)
+                           fingerprint, variant, ROBOT_MODEL)
             specs.append(TrialSpec(key, ident.name, checkpoint, config, seed, extra_path, trial_function))
     return specs
 

@@ -28,8 +28,9 @@ DEFAULT_DB = Path("results/rider_bench.sqlite")
 # 2: world_hash joined the key (a regenerated world is a different trial);
 # 3: failure_cause (what ended a failed trial and where; NULL in older rows);
 # 4: world_hash is World.digest(), the digest `rider-bench worlds --json` prints;
-# 5: variant joined the key (which generated world of the section; every older row is variant 0)
-SCHEMA_VERSION = 5
+# 5: variant joined the key (which generated world of the section; every older row is variant 0);
+# 6: robot_model joined the key (which simulated robot; every older row is the one they ran)
+SCHEMA_VERSION = 6
 
 
 @dataclass(frozen=True)
@@ -211,10 +212,10 @@ class Store:
             rekey_world_hashes(self._db)
             self._set_version(4)
             version = 4
-        if version == 4:
-            self._rebuild_keyed_table("trials_schema4")
-            self._set_version(5)
-            version = 5
+        if version in (4, 5):  # a new key column each: variant, then robot_model
+            self._rebuild_keyed_table(f"trials_schema{version}")
+            self._set_version(SCHEMA_VERSION)
+            version = SCHEMA_VERSION
         self._db.execute("COMMIT")
         if version != SCHEMA_VERSION:
             raise UserError(f"database {self.path} has schema {version}, this code reads {SCHEMA_VERSION}")
@@ -225,9 +226,10 @@ class Store:
         self._db.execute("UPDATE meta SET value = ? WHERE name = 'schema_version'", (str(SCHEMA_VERSION),))
 
     def _rebuild_keyed_table(self, old_name: str) -> None:
-        """A new key column (schema 1 -> world_hash, 4 -> variant) must join the UNIQUE key, which
-        ALTER TABLE cannot change: copy every row into a table with the current key (inside the
-        open transaction); the new columns take their defaults ('' and 0)."""
+        """A new key column (schema 1 -> world_hash, 4 -> variant, 5 -> robot_model) must join the
+        UNIQUE key, which ALTER TABLE cannot change: copy every row into a table with the current
+        key (inside the open transaction); the new columns take their defaults ('', 0 and the
+        robot model of the rows stored before it)."""
         self._db.execute(f"ALTER TABLE trials RENAME TO {old_name}")
         self._create_trials_table()
         old = {row[1] for row in self._db.execute(f"PRAGMA table_info({old_name})")}

@@ -90,7 +90,8 @@ def test_the_cause_is_stored_with_the_trial(tmp_path):
 
 def test_a_schema_2_store_gains_the_column_and_keeps_its_rows_with_null(tmp_path):
     path = tmp_path / "v2.sqlite"
-    v2_columns = [c for c in ALL_COLUMNS if c not in ("failure_cause", "variant")]  # neither existed then
+    # none of these existed then
+    v2_columns = [c for c in ALL_COLUMNS if c not in ("failure_cause", "variant", "robot_model")]
     with sqlite3.connect(path) as conn:
         key_columns = v2_columns[:11]
         conn.execute(f"CREATE TABLE trials (id INTEGER PRIMARY KEY, {', '.join(v2_columns)}, "

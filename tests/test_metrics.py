@@ -97,6 +97,19 @@ def test_selection_keeps_one_setting_and_says_what_it_set_aside():
     assert "mppi-s: 2 trials from an older config" in notes
 
 
+def test_trials_of_another_simulated_robot_are_set_aside():
+    """A dynamics change is a new robot model (sim/robot_model.py): a table reads the latest one
+    only, and says so."""
+    rows = [{**trial_row("mppi-s", trial_index=i, started_at="2026-12-13T10:00:00"),
+             "robot_model": "warthog-1"} for i in range(3)]
+    rows += [{**trial_row("mppi-s", trial_index=i, reason="collision", started_at="2026-12-14T10:00:00"),
+              "robot_model": "warthog-2"} for i in range(2)]
+    selection = select_protocol(trials_frame(rows), "urban")
+    assert set(selection.trials["robot_model"]) == {"warthog-2"} and len(selection.trials) == 2
+    notes = " ".join(selection.notes)
+    assert "mppi-s: 3 trials from an older config, checkpoint, world or robot set aside" in notes
+
+
 def test_selection_by_explicit_route_length_and_rates():
     rows = [trial_row("rider", route_length=30.0, obs_hz=8, control_hz=45), trial_row("rider")]
     selection = select_protocol(trials_frame(rows), "urban", obs_hz=8, control_hz=45, route_length=30.0)

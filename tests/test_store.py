@@ -7,6 +7,7 @@ import sqlite3
 
 import numpy as np
 import pytest
+from trial_rows import write_old_store
 
 from rider_bench.errors import UserError
 from rider_bench.store import ALL_COLUMNS, SCHEMA_VERSION, Store, TrialKey, TrialProvenance, parse_path
@@ -113,7 +114,8 @@ def test_a_different_world_hash_is_a_different_trial(tmp_path):
 
 def test_schema_1_store_is_migrated_keeping_its_rows(tmp_path):
     path = tmp_path / "old.sqlite"
-    v1_columns = [c for c in ALL_COLUMNS if c not in ("world_hash", "variant")]  # neither existed then
+    # none of these existed then
+    v1_columns = [c for c in ALL_COLUMNS if c not in ("world_hash", "variant", "robot_model")]
     with sqlite3.connect(path) as conn:
         key_columns = v1_columns[:10]
         conn.execute(f"CREATE TABLE trials (id INTEGER PRIMARY KEY, {', '.join(v1_columns)}, "
@@ -166,3 +168,26 @@ def test_key_columns_follow_the_trial_key_dataclass():
     assert KEY_COLUMNS == tuple(f.name for f in fields(TrialKey)) == tuple(ALL_COLUMNS[:len(KEY_COLUMNS)])
     assert KEY_TYPES["trial_index"] == "INTEGER NOT NULL" and KEY_TYPES["obs_hz"] == "REAL NOT NULL"
     assert KEY_TYPES["world_hash"] == "TEXT NOT NULL DEFAULT ''"
+
+
+def test_schema_5_rows_are_the_legacy_robot_and_another_robot_is_another_trial(tmp_path):
+    """Schema 6 put the simulated robot into the key: rows stored before it keep their keys as
+    the robot they were driven by, and the same trial with another robot model is not stored."""
+    from rider_bench.sim.robot_model import LEGACY_ROBOT_MODEL
+
+    path = tmp_path / "v5.sqlite"
+    v5_columns = [c for c in ALL_COLUMNS if c != "robot_model"]
+    key_columns = v5_columns[:12]
+    old = key()
+    values = dict(zip(key_columns, list(old.__dict__.values())[:12], strict=True))
+    values |= {"outcome": "success", "reason": "goal", "distance": 5.0, "stored_at": "2026-01-01"}
+    write_old_store(path, 5, v5_columns, key_columns, values)
+    with Store(path) as store:
+        assert store.integrity_check() == "ok"
+        assert old.robot_model == LEGACY_ROBOT_MODEL and store.stored_keys([old]) == {old}
+        other = TrialKey(**{**old.__dict__, "robot_model": "another-robot"})
+        assert store.stored_keys([other]) == set()
+        assert store.trials()["robot_model"].tolist() == [LEGACY_ROBOT_MODEL]
+    with sqlite3.connect(path) as conn:
+        assert conn.execute("SELECT value FROM meta WHERE name = 'schema_version'").fetchone() == \
+            (str(SCHEMA_VERSION),)

@@ -8,6 +8,7 @@ import sqlite3
 import numpy as np
 import pytest
 from pool_trials import TARGET
+from trial_rows import write_old_store
 
 from rider_bench.errors import UserError
 from rider_bench.identity import TrialKey, trial_seed
@@ -86,18 +87,12 @@ def test_variants_need_worlds_from_a_spec(tmp_path):
 
 def test_schema_4_store_gets_variant_0_and_keeps_its_rows(tmp_path):
     path = tmp_path / "v4.sqlite"
-    v4_columns = [c for c in ALL_COLUMNS if c != "variant"]
+    v4_columns = [c for c in ALL_COLUMNS if c not in ("variant", "robot_model")]  # neither existed then
     key_columns = v4_columns[:11]
-    with sqlite3.connect(path) as conn:
-        conn.execute(f"CREATE TABLE trials (id INTEGER PRIMARY KEY, {', '.join(v4_columns)}, "
-                     f"UNIQUE ({', '.join(key_columns)}))")
-        conn.execute("CREATE TABLE meta (name TEXT PRIMARY KEY, value TEXT)")
-        conn.execute("INSERT INTO meta VALUES ('schema_version', '4')")
-        old = TrialKey("marsh", "eval", "pursuit", "cfg", "", 0, 7, 15.0, 15.0, 30.0, "abc")
-        values = dict(zip(key_columns, list(old.__dict__.values())[:11], strict=True))
-        values |= {"outcome": "success", "reason": "goal", "distance": 5.0, "stored_at": "2026-01-01"}
-        conn.execute(f"INSERT INTO trials ({', '.join(values)}) VALUES ({', '.join('?' * len(values))})",
-                     list(values.values()))
+    old = TrialKey("marsh", "eval", "pursuit", "cfg", "", 0, 7, 15.0, 15.0, 30.0, "abc")
+    values = dict(zip(key_columns, list(old.__dict__.values())[:11], strict=True))
+    values |= {"outcome": "success", "reason": "goal", "distance": 5.0, "stored_at": "2026-01-01"}
+    write_old_store(path, 4, v4_columns, key_columns, values)
     with Store(path) as store:
         assert store.integrity_check() == "ok"
         assert store.stored_keys([old]) == {old} and old.variant == 0  # the old row is variant 0

@@ -61,3 +61,17 @@ def paper_like_urban() -> pd.DataFrame:
     for i in range(5):
         rows.append(trial_row("tral", "collision" if i < 3 else "flip", 50.0, 30.0, trial_index=i))
     return trials_frame(rows)
+
+
+def write_old_store(path, version: int, columns: list[str], key_columns: list[str], row: dict) -> None:
+    """A trials table as an older schema (`version`) wrote it, with one row: what the store's
+    migration tests open. `columns` are that schema's, `key_columns` its UNIQUE key."""
+    import sqlite3
+
+    with sqlite3.connect(path) as conn:
+        conn.execute(f"CREATE TABLE trials (id INTEGER PRIMARY KEY, {', '.join(columns)}, "
+                     f"UNIQUE ({', '.join(key_columns)}))")
+        conn.execute("CREATE TABLE meta (name TEXT PRIMARY KEY, value TEXT)")
+        conn.execute("INSERT INTO meta VALUES ('schema_version', ?)", (str(version),))
+        conn.execute(f"INSERT INTO trials ({', '.join(row)}) VALUES ({', '.join('?' * len(row))})",
+                     list(row.values()))

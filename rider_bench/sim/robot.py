@@ -35,6 +35,19 @@ def urdf_path() -> str:
     return str(resources.files("rider_bench.sim") / "assets" / "warthog.urdf")
 
 
+def robot_parameters_digest() -> str:
+    """sha256 (16 hex digits) of everything that sets the base's dynamics: the URDF (masses,
+    inertias, geometry), the wheel and tyre constants and the tyre model's defaults. Its value is
+    registered per robot-model name in `robot_model.ROBOT_MODEL_DIGESTS`."""
+    import hashlib
+
+    urdf = resources.files("rider_bench.sim").joinpath("assets", "warthog.urdf").read_bytes()
+    digest = hashlib.sha256(urdf)
+    digest.update(repr((WHEEL_RADIUS, EFFECTIVE_TRACK, BASE_HEIGHT, TYRE_STIFFNESS, TYRE_DAMPING,
+                        TyreParams())).encode())
+    return digest.hexdigest()[:16]
+
+
 class Robot:
     def __init__(self, client: int, x: float, y: float, z: float, yaw: float, terrain: TerrainGrid,
                  friction: list[float], rolling: list[float], ground: int,

@@ -1,0 +1,15 @@
+"""The robot model's name, part of every trial's key (`identity.TrialKey.robot_model`).
+
+A trial is only the same trial if the same robot drove it: a change to the simulated base's
+dynamics (mass, tyres, motors, track) must set stored trials aside, not mix with new ones. So the
+name changes with any change to those parameters; `tests/test_sim.py` checks that the current
+parameters' digest is the one registered for `ROBOT_MODEL`, so a parameter change without a new
+name fails there (a change to the tyre maths itself, `kernels.tyre_forces`, is not in the
+digest: give it a new name by hand). Kept free of pybullet so the key can be built without the simulator.
+"""
+
+ROBOT_MODEL = "warthog-1"
+# name -> `robot.robot_parameters_digest()` of the parameters it stands for
+ROBOT_MODEL_DIGESTS = {"warthog-1": "a6915122a204214f"}
+# Rows stored before schema 6 (the key had no robot model) were driven by this one.
+LEGACY_ROBOT_MODEL = "warthog-1"

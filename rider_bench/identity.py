@@ -36,7 +36,7 @@ class TrialKey:
     # Which generated world of the section (worlds/variants.py): 0 is the section's own world, the
     # paper protocol's, so its keys are the keys of rows stored before variants (schema 5).
     variant: int = 0
-    # Which simulated robot drove it (sim/robot_model.py): a change to the base's dynamics is a new
+    # Which simulated robot drove it (robot_model.py): a change to the base's dynamics is a new
     # trial. The default is what rows stored before schema 6 were driven by.
     robot_model: str = "warthog-1"
 

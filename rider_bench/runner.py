@@ -24,8 +24,8 @@ from rider_bench.errors import UserError
 from rider_bench.executors import EXECUTORS, ExecutorOptions, default_workers
 from rider_bench.identity import KEY_COLUMNS, TrialKey, trial_seed, world_hash
 from rider_bench.registry import checkpoint_sha, config_hash, config_json, load_planner, resolve
+from rider_bench.robot_model import ROBOT_MODEL
 from rider_bench.schedule import ExpectedDurations, longest_first
-from rider_bench.sim.robot_model import ROBOT_MODEL
 from rider_bench.store import DEFAULT_DB, Store, TrialProvenance
 from rider_bench.suggest import unknown
 from rider_bench.trial import EpisodeConfig, TrialResult

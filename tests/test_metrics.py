@@ -98,7 +98,7 @@ def test_selection_keeps_one_setting_and_says_what_it_set_aside():
 
 
 def test_trials_of_another_simulated_robot_are_set_aside():
-    """A dynamics change is a new robot model (sim/robot_model.py): a table reads the latest one
+    """A dynamics change is a new robot model (robot_model.py): a table reads the latest one
     only, and says so."""
     rows = [{**trial_row("mppi-s", trial_index=i, started_at="2026-12-13T10:00:00"),
              "robot_model": "warthog-1"} for i in range(3)]

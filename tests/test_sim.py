@@ -109,13 +109,13 @@ def test_mud_is_slower_than_concrete_at_equal_command():
 
 def test_the_robot_model_name_matches_its_parameters():
     """The robot model's name is part of every trial's key: changing the base's dynamics without a
-    new name would mix trials of two robots in the store (sim/robot_model.py)."""
+    new name would mix trials of two robots in the store (robot_model.py)."""
+    from rider_bench.robot_model import ROBOT_MODEL, ROBOT_MODEL_DIGESTS
     from rider_bench.sim.robot import robot_parameters_digest
-    from rider_bench.sim.robot_model import ROBOT_MODEL, ROBOT_MODEL_DIGESTS
 
     assert ROBOT_MODEL_DIGESTS.get(ROBOT_MODEL) == robot_parameters_digest(), (
         "the robot's parameters changed: register them under a new ROBOT_MODEL name in "
-        "rider_bench/sim/robot_model.py, so trials of the old robot are set aside")
+        "rider_bench/robot_model.py, so trials of the old robot are set aside")
 
 
 def test_turn_command_turns_the_robot():

@@ -173,7 +173,7 @@ def test_key_columns_follow_the_trial_key_dataclass():
 def test_schema_5_rows_are_the_legacy_robot_and_another_robot_is_another_trial(tmp_path):
     """Schema 6 put the simulated robot into the key: rows stored before it keep their keys as
     the robot they were driven by, and the same trial with another robot model is not stored."""
-    from rider_bench.sim.robot_model import LEGACY_ROBOT_MODEL
+    from rider_bench.robot_model import LEGACY_ROBOT_MODEL
 
     path = tmp_path / "v5.sqlite"
     v5_columns = [c for c in ALL_COLUMNS if c != "robot_model"]

@@ -5,7 +5,8 @@ dynamics (mass, tyres, motors, track) must set stored trials aside, not mix with
 name changes with any change to those parameters; `tests/test_sim.py` checks that the current
 parameters' digest is the one registered for `ROBOT_MODEL`, so a parameter change without a new
 name fails there (a change to the tyre maths itself, `kernels.tyre_forces`, is not in the
-digest: give it a new name by hand). Kept free of pybullet so the key can be built without the simulator.
+digest: give it a new name by hand). Outside `rider_bench.sim` (which imports pybullet), so the
+key can be built without the simulator.
 """
 
 ROBOT_MODEL = "warthog-1"

@@ -213,13 +213,18 @@ class FixedReading(nn.Module):
     def forward(self, image, grid, state):
         cap, tall = self.cfg.clearance_cap, TALL_CELL / self.cfg.elevation_scale
         model = self.nets.model
-        if self.reader in ("shipped", "shipped-min-rule"):
-            shipped = model.state_heads(model.encode(image, grid, state).mean).clearance
-            if self.reader == "shipped":
-                return shipped
-        if self.reader in ("rule-sectors", "shipped-min-rule"):
-            rule = grid_sector_distances(grid, self.gap, self.in_sector, cap, tall)
-            return rule if self.reader == "rule-sectors" else torch.minimum(shipped, rule)
+        def shipped():
+            return model.state_heads(model.encode(image, grid, state).mean).clearance
+
+        def rule():
+            return grid_sector_distances(grid, self.gap, self.in_sector, cap, tall)
+
+        if self.reader == "shipped":
+            return shipped()
+        if self.reader == "rule-sectors":
+            return rule()
+        if self.reader == "shipped-min-rule":
+            return torch.minimum(shipped(), rule())
         # rule-ahead: one number, the nearest tall known cell ahead of the centre, in every sector
         obstacle = (grid[:, 0] > tall) & (grid[:, 1] > 0) & self.ahead
         nearest = torch.where(obstacle, self.near_gap, torch.full_like(self.near_gap, cap)).flatten(1).min(1)

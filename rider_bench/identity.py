@@ -14,6 +14,8 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from rider_bench.robot_model import LEGACY_ROBOT_MODEL
+
 if TYPE_CHECKING:
     from rider_bench.worlds.world import World
 
@@ -38,7 +40,7 @@ class TrialKey:
     variant: int = 0
     # Which simulated robot drove it (robot_model.py): a change to the base's dynamics is a new
     # trial. The default is what rows stored before schema 6 were driven by.
-    robot_model: str = "warthog-1"
+    robot_model: str = LEGACY_ROBOT_MODEL
 
 
 _SQL_TYPES = {"str": "TEXT", "int": "INTEGER", "float": "REAL"}

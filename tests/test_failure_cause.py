@@ -7,6 +7,7 @@ import sqlite3
 
 import numpy as np
 import pytest
+from trial_rows import write_old_store
 
 from rider_bench.planner import Action
 from rider_bench.sim.episode import run_trial
@@ -92,17 +93,11 @@ def test_a_schema_2_store_gains_the_column_and_keeps_its_rows_with_null(tmp_path
     path = tmp_path / "v2.sqlite"
     # none of these existed then
     v2_columns = [c for c in ALL_COLUMNS if c not in ("failure_cause", "variant", "robot_model")]
-    with sqlite3.connect(path) as conn:
-        key_columns = v2_columns[:11]
-        conn.execute(f"CREATE TABLE trials (id INTEGER PRIMARY KEY, {', '.join(v2_columns)}, "
-                     f"UNIQUE ({', '.join(key_columns)}))")
-        conn.execute("CREATE TABLE meta (name TEXT PRIMARY KEY, value TEXT)")
-        conn.execute("INSERT INTO meta VALUES ('schema_version', '2')")
-        old_key = list(key(0).__dict__.values())[:11]
-        values = {c: None for c in v2_columns} | dict(zip(key_columns, old_key, strict=True))
-        values |= {"outcome": "failure", "reason": "stuck", "distance": 5.0, "stored_at": "2026-01-01"}
-        conn.execute(f"INSERT INTO trials ({', '.join(values)}) VALUES ({', '.join('?' * len(values))})",
-                     list(values.values()))
+    key_columns = v2_columns[:11]
+    old_key = list(key(0).__dict__.values())[:11]
+    values = {c: None for c in v2_columns} | dict(zip(key_columns, old_key, strict=True))
+    values |= {"outcome": "failure", "reason": "stuck", "distance": 5.0, "stored_at": "2026-01-01"}
+    write_old_store(path, 2, v2_columns, key_columns, values)
     with Store(path) as store:
         store.add(key(1), trial("water", {"kind": "pond", "x": 1.0, "y": 2.0}), PROVENANCE)
         rows = store.trials()

@@ -116,17 +116,11 @@ def test_schema_1_store_is_migrated_keeping_its_rows(tmp_path):
     path = tmp_path / "old.sqlite"
     # none of these existed then
     v1_columns = [c for c in ALL_COLUMNS if c not in ("world_hash", "variant", "robot_model")]
-    with sqlite3.connect(path) as conn:
-        key_columns = v1_columns[:10]
-        conn.execute(f"CREATE TABLE trials (id INTEGER PRIMARY KEY, {', '.join(v1_columns)}, "
-                     f"UNIQUE ({', '.join(key_columns)}))")
-        conn.execute("CREATE TABLE meta (name TEXT PRIMARY KEY, value TEXT)")
-        conn.execute("INSERT INTO meta VALUES ('schema_version', '1')")
-        old_key = dict(zip(key_columns, list(key().__dict__.values())[:10], strict=True))
-        values = {c: None for c in v1_columns} | old_key
-        values |= {"outcome": "success", "reason": "goal", "distance": 5.0, "stored_at": "2026-01-01"}
-        conn.execute(f"INSERT INTO trials ({', '.join(values)}) VALUES ({', '.join('?' * len(values))})",
-                     list(values.values()))
+    key_columns = v1_columns[:10]
+    old_key = dict(zip(key_columns, list(key().__dict__.values())[:10], strict=True))
+    values = {c: None for c in v1_columns} | old_key
+    values |= {"outcome": "success", "reason": "goal", "distance": 5.0, "stored_at": "2026-01-01"}
+    write_old_store(path, 1, v1_columns, key_columns, values)
     with Store(path) as store:
         df = store.trials()
         assert store.integrity_check() == "ok"

@@ -49,15 +49,18 @@ class RewardHeads(nn.Module):
         self.speed = mlp(q, h, 1)
         self.ttc = mlp(q + ACTION_DIM, h, 1)
 
-    def reward_heads(self, z: torch.Tensor) -> HeadOutputs:
-        """Only what the imagined reward reads (obstacle, continuation, clearance; speed left
-        empty): what rehearsals need, in training and when planning at execution."""
-        return HeadOutputs(clearance=torch.sigmoid(self.clearance(z)),
+    def reward_heads(self, z: torch.Tensor, with_clearance: bool = False) -> HeadOutputs:
+        """Only what the imagined reward reads (obstacle, continuation, and clearance when
+        `with_clearance`, which `clearance_contact_margin` needs; speed left empty): what
+        rehearsals need, in training and when planning at execution. The clearance head costs
+        about a third of the others, on every imagined step, so it is left out unless asked."""
+        empty = z.new_empty(0)
+        return HeadOutputs(clearance=torch.sigmoid(self.clearance(z)) if with_clearance else empty,
                            obstacle=-F.softplus(self.obstacle(z)).squeeze(-1),
-                           continuation_logit=self.continuation(z).squeeze(-1), speed=z.new_empty(0))
+                           continuation_logit=self.continuation(z).squeeze(-1), speed=empty)
 
     def state_heads(self, z: torch.Tensor) -> HeadOutputs:
-        return replace(self.reward_heads(z), speed=self.speed(z).squeeze(-1))
+        return replace(self.reward_heads(z, with_clearance=True), speed=self.speed(z).squeeze(-1))
 
     def motion_step(self, z: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
         """(..., 3) normalised displacement (dx, dy in max_speed*dt units, dyaw in max_omega*dt)."""

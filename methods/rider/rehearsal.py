@@ -31,7 +31,8 @@ class ImaginationModel(Protocol):
 
     def displacement(self, z: torch.Tensor, action: torch.Tensor) -> torch.Tensor: ...
 
-    def reward_heads(self, z: torch.Tensor) -> HeadOutputs: ...  # what eq. (2) reads
+    # what eq. (2) reads (and the clearance head when asked: `imagined_heads`)
+    def reward_heads(self, z: torch.Tensor, with_clearance: bool = False) -> HeadOutputs: ...
 
 
 @dataclass
@@ -66,6 +67,14 @@ def step_reward(waypoint: torch.Tensor, next_waypoint: torch.Tensor, next_heads:
     terms = {"r_goal": r_goal, "r_align": r_align, "r_obs": r_obs, "continuation": cont}
     parts = weighted_parts(terms, weights, cfg)
     return parts["goal"] + parts["align"] + parts["obstacle"] + parts["failure"], terms
+
+
+def imagined_heads(model: ImaginationModel, z: torch.Tensor, cfg: RiderConfig) -> HeadOutputs:
+    """The heads `step_reward` reads at an imagined state: the clearance head only where
+    `clearance_contact_margin` uses it."""
+    if cfg.clearance_contact_margin > 0:
+        return model.reward_heads(z, with_clearance=True)
+    return model.reward_heads(z)
 
 
 def clearance_contact(clearance: torch.Tensor, cfg: RiderConfig) -> torch.Tensor:
@@ -110,7 +119,7 @@ def imagine(model: ImaginationModel, actor: Actor, z0: torch.Tensor, waypoint0: 
             action = torch.tanh(pre)
             next_wp = move_waypoint(wp, model.displacement(z, action))
             z_next = model.step(z, action, generator)
-            reward, step_terms = step_reward(wp, next_wp, model.reward_heads(z_next), weights, cfg)
+            reward, step_terms = step_reward(wp, next_wp, imagined_heads(model, z_next, cfg), weights, cfg)
             for k, v in step_terms.items():
                 terms.setdefault(k, []).append(v)
             pres.append(pre)
@@ -146,7 +155,7 @@ def held_command_returns(model: ImaginationModel, actor: Actor, z0: torch.Tensor
         action = commands if bool(held.all()) else torch.where(held, commands, actor.mode(z, goal))
         next_wp = move_waypoint(wp, model.displacement(z, action))
         z_next = model.step(z, action, None)
-        reward, terms = step_reward(wp, next_wp, model.reward_heads(z_next), weights, cfg)
+        reward, terms = step_reward(wp, next_wp, imagined_heads(model, z_next, cfg), weights, cfg)
         total += alive * cfg.gamma ** t * reward
         if breakdown is not None:
             for name, part in weighted_parts(terms, weights, cfg).items():

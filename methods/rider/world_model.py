@@ -55,5 +55,5 @@ class WorldModel(nn.Module):
     def state_heads(self, z: torch.Tensor) -> HeadOutputs:
         return self.heads.state_heads(z)
 
-    def reward_heads(self, z: torch.Tensor) -> HeadOutputs:
-        return self.heads.reward_heads(z)
+    def reward_heads(self, z: torch.Tensor, with_clearance: bool = False) -> HeadOutputs:
+        return self.heads.reward_heads(z, with_clearance)

@@ -24,6 +24,7 @@ from rider_bench.sim.route import RouteTracker
 from rider_bench.sim.scene import Scene, build_scene
 from rider_bench.sim.sensors import SensorConfig, SensorSuite, TrueState, rotation_matrix
 from rider_bench.sim.terrain import TerrainGrid
+from rider_bench.sim.tyres import TyreParams
 from rider_bench.trial import FAILURE, SUCCESS, EpisodeConfig, TrialResult
 from rider_bench.worlds.world import World
 
@@ -59,14 +60,18 @@ class Episode:
     """One robot in one world. `reset()` may be called again to start over (same client)."""
 
     def __init__(self, world: World, config: EpisodeConfig = EpisodeConfig(), seed: int = 0,
-                 sensors: SensorConfig = SensorConfig(), render: bool = True) -> None:
+                 sensors: SensorConfig = SensorConfig(), render: bool = True,
+                 tyres: TyreParams = TyreParams()) -> None:
         """`render=False` runs physics and failure checks only: no sensor frames (obs is always None).
-        For benchmarks and privileged data collection; benchmark trials always render."""
+        For benchmarks and privileged data collection; benchmark trials always render. `tyres`
+        other than the defaults are for studies of the robot (benchmarks/robot_turn_response.py);
+        trials use the defaults, which the robot model's name stands for (rider_bench/robot_model.py)."""
         self.render = render
         self.world = world
         self.config = config
         self.seed = seed
         self.sensor_config = sensors
+        self.tyres = tyres
         self.client = p.connect(p.DIRECT)
         self.terrain = TerrainGrid(world)
         self.obstacles = ObstacleSet(world.obstacles, self.terrain)
@@ -100,7 +105,7 @@ class Episode:
         if self.robot is not None:
             p.removeBody(self.robot.body, physicsClientId=self.client)
         self.robot = Robot(self.client, x, y, z, yaw, self.terrain, self.friction, self.rolling,
-                           self.scene.ground)
+                           self.scene.ground, tyres=self.tyres)
         for _ in range(int(SETTLE_S * cfg.physics_hz)):
             p.stepSimulation(physicsClientId=self.client)
             self._apply_traction()  # no failure checks before t = 0

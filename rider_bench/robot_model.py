@@ -9,8 +9,10 @@ digest: give it a new name by hand). Outside `rider_bench.sim` (which imports py
 key can be built without the simulator.
 """
 
-ROBOT_MODEL = "warthog-1"
+# warthog-1: motors' free speed 3.6 m/s (the robot hardly turned above 2 m/s; until 17 Dec).
+# warthog-2: free speed 5.5 m/s, so the robot reaches the paper's 5 m/s and turns while driving.
+ROBOT_MODEL = "warthog-2"
 # name -> `robot.robot_parameters_digest()` of the parameters it stands for
-ROBOT_MODEL_DIGESTS = {"warthog-1": "a6915122a204214f"}
+ROBOT_MODEL_DIGESTS = {"warthog-1": "a6915122a204214f", "warthog-2": "3a00f824efe273b9"}
 # Rows stored before schema 6 (the key had no robot model) were driven by this one.
 LEGACY_ROBOT_MODEL = "warthog-1"

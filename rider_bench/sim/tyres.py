@@ -28,7 +28,11 @@ from dataclasses import dataclass
 class TyreParams:
     radius: float = 0.30
     stall_force: float = 800.0  # N per wheel at zero speed (240 N m motor torque at 0.3 m)
-    free_speed: float = 3.6  # m/s surface speed where the motor's torque reaches zero
+    # m/s surface speed where the motor's torque reaches zero. The paper's Warthog "is capable of
+    # navigating at a max speed of 5 m/s" (section IV), so its motors still pull above that; at
+    # 3.6 m/s (warthog-1) the outer wheels of a turn at 2-3 m/s had no drive left and the robot
+    # hardly turned while driving (docs/simulation.md, benchmarks/robot_turn_response.py).
+    free_speed: float = 5.5
     slip_scale: float = 0.12  # s0 = slip_scale / mu
     slip_angle_scale: float = 0.45  # a0, radians: soft enough that the robot turns while moving
     low_speed: float = 1.0  # V0, m/s: keeps the model smooth (and explicit-step stable) near standstill

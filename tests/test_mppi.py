@@ -193,23 +193,36 @@ def test_the_look_ahead_stays_two_seconds_at_45_hz_and_commands_hold_between_rep
             assert actions[0] == actions[1] == actions[2]  # one command per plan step
 
 
-def test_wall_ahead_neither_plan_runs_into_it_and_mppi_s_plans_slower():
+def _planned_rollouts(cls, frame):
+    planner = cls()
+    planner.reset(straight_task(), 0)
+    for _ in range(8):
+        action = planner.act(frame)
+    assert action.is_finite()
+    velocities = planner._mppi.get_rollouts(torch.tensor([1.0, 0.0]))
+    return planner, velocities
+
+
+def test_wall_ahead_neither_plan_runs_into_it():
     elevation, known = wall_grid(x=3.0, half_width=2.0)  # wall face 3.0 m ahead, 4 m wide
     frame = observation(elevation, known, v=1.0)
-    planned_speed = {}
     for cls in (MPPIS, MPPIG):
-        planner = cls()
-        planner.reset(straight_task(), 0)
-        for _ in range(8):
-            action = planner.act(frame)
-        assert action.is_finite()
-        velocities = planner._mppi.get_rollouts(torch.tensor([1.0, 0.0]))
+        planner, velocities = _planned_rollouts(cls, frame)
         x, y, yaw, _, _ = planner.model.integrate_pose(torch.zeros(3), velocities)
         # Every planned pose either stays short of the face (body half-length 0.75 m) or is beside the wall.
         beside = y.abs() > 2.0 + 0.69
         short = x < 3.0 - 0.75
         assert bool((beside | short).all()), cls.name
-        planned_speed[cls.name] = float(velocities[..., 0].mean())
+
+
+def test_on_open_ground_mppi_s_plans_slower_than_mppi_g():
+    # With a wall ahead either may be the slower (G can brake where S swerves), so the variants'
+    # character is compared where nothing is in the way.
+    elevation, known = wall_grid(x=3.0, half_width=2.0)
+    elevation[:] = 0.0
+    frame = observation(elevation, known, v=1.0)
+    planned_speed = {cls.name: float(_planned_rollouts(cls, frame)[1][..., 0].mean())
+                     for cls in (MPPIS, MPPIG)}
     assert planned_speed["mppi-s"] < planned_speed["mppi-g"]
 
 

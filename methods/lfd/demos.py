@@ -11,6 +11,7 @@ from rider_bench.methods.expert import ExpertPlanner
 from rider_bench.methods.lfd.features import FEATURE_MODALITY, FEATURE_NAMES, FEATURES_VERSION, MODALITIES
 from rider_bench.methods.lfd.rollout import drive_episodes, episode_worlds
 from rider_bench.planner import Action, Observation
+from rider_bench.robot_model import ROBOT_MODEL
 
 DEMOS_DIR = Path("results") / "demos"
 DEMOS_FORMAT = 2  # 2: episodes drive World.stretch cuts (older files are not reused)
@@ -52,7 +53,8 @@ def record_demos(world: str = "urban", episodes: int = 10, out: Path | None = No
     meta: dict[str, object] = {
         "format_version": DEMOS_FORMAT, "features_version": FEATURES_VERSION, "world": world,
         "section": section, "episodes": episodes, "seed": seed,
-        "route_length": float(route_length) if route_length is not None else -1.0, "coverage": coverage}
+        "route_length": float(route_length) if route_length is not None else -1.0, "coverage": coverage,
+        "robot_model": ROBOT_MODEL}  # demos driven by another simulated robot are recorded anew
     if reuse and _matching_demos(out, meta):
         if progress:
             Console().print(f"reusing demonstrations {out}")

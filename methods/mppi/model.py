@@ -23,18 +23,20 @@ STATE_DIM = 5  # x, y, yaw, v, omega
 VELOCITY_DIM = 2  # v, omega: the part of the state the sampler steps
 CONTROL_DIM = 2  # commanded v, omega
 
-# Time constants of the velocity lag, fitted to the simulated base's step response on concrete
-# (0 -> 3 m/s: 2.0 m/s after 0.4 s, 2.55 after 0.6 s; docs/mppi.md).
+# Time constants of the velocity lag, fitted to the simulated base's step response on flat concrete
+# (warthog-2, 0 -> 3 m/s: 1.94 m/s after 0.4 s, 2.77 after 0.6 s; benchmarks/robot_turn_response.py,
+# docs/mppi.md).
 VELOCITY_TAU_S = 0.35
 OMEGA_TAU_S = 0.10
 
 # A skid-steer base turns by scrubbing its tyres sideways, and the simulated one (like a real
-# one) turns less the faster it goes. Measured steady yaw rates on concrete (docs/mppi.md):
-# about 1.15 rad/s up to 1 m/s, 0.55 at 2 m/s, almost none at 3 m/s. The model caps the yaw
-# rate at the least of these three limits:
-YAW_RATE_AT_REST = 1.2  # rad/s: commanding more in place or at walking pace gains little
-LATERAL_ACCELERATION = 1.1  # m/s^2: v * omega where the tyres stop holding the turn (1-2 m/s)
-WHEEL_SPEED_LIMIT = 3.3  # m/s: the outer wheels' speed limit, v + omega * half track <= this
+# one) turns less the faster it goes: asked for more, it scrubs and slows down instead. Measured
+# steady yaw rates on flat concrete (warthog-2, docs/mppi.md): 2.25 rad/s in place, about 1.7 held
+# at 1 m/s, 1.6 at 1.4 m/s, 1.27 at 1.7 m/s, 1.14 at 2.5 m/s, 1.04 at 2.9 m/s. The model caps the
+# yaw rate at the least of these three limits:
+YAW_RATE_AT_REST = 1.7  # rad/s: at 1 m/s a 2 rad/s command already slows the base to 0.56 m/s
+LATERAL_ACCELERATION = 2.5  # m/s^2: v * omega the tyres hold while keeping the speed (1.5-2.5 m/s)
+WHEEL_SPEED_LIMIT = 5.5  # m/s: the motors' free speed, v + omega * half track <= this
 HALF_EFFECTIVE_TRACK = 0.95  # m: the simulated base's effective track (1.9 m, skid) over two
 
 

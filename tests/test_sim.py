@@ -130,6 +130,22 @@ def test_turn_command_turns_the_robot():
     assert 0.6 < turned < 1.8  # commanded 1.2 rad over 2 s
 
 
+def test_the_robot_turns_while_driving_fast():
+    """warthog-1's motors lost their torque at 3.6 m/s, so at 2-3 m/s the outer wheels could not
+    drive a turn and a 1 rad/s command gave under 0.2 rad/s (docs/simulation.md)."""
+    with Episode(flat_world(60.0, width=60.0), NO_JITTER, seed=0) as ep:
+        ep.reset()
+        for _ in range(45):
+            out = ep.step(Action(2.5, 0.0))
+        yaw0 = out.privileged.pose[2]
+        for _ in range(15):
+            out = ep.step(Action(2.5, 1.0))
+        turned = math.remainder(out.privileged.pose[2] - yaw0, 2 * math.pi)
+        speed = out.privileged.speed
+    assert turned > 0.8  # commanded 1 rad over 1 s (measured about 1.1 rad/s once turning)
+    assert speed > 2.0  # and it keeps its speed doing so
+
+
 def test_control_and_observation_rates():
     cfg = EpisodeConfig(start_jitter=0.0, control_hz=45.0, obs_hz=15.0)
     with Episode(flat_world(30.0), cfg, seed=0) as ep:

@@ -118,30 +118,29 @@ def test_the_robot_model_name_matches_its_parameters():
         "rider_bench/robot_model.py, so trials of the old robot are set aside")
 
 
-def test_turn_command_turns_the_robot():
-    with Episode(flat_world(30.0), NO_JITTER, seed=0) as ep:
+def _straight_then_turn(world, v: float, omega: float, straight_steps: int, turn_steps: int):
+    """(radians turned, final speed) after driving (v, 0) then (v, omega) at 15 Hz."""
+    with Episode(world, NO_JITTER, seed=0) as ep:
         ep.reset()
-        for _ in range(15):
-            out = ep.step(Action(1.0, 0.0))
+        for _ in range(straight_steps):
+            out = ep.step(Action(v, 0.0))
         yaw0 = out.privileged.pose[2]
-        for _ in range(30):
-            out = ep.step(Action(1.0, 0.6))
-        turned = math.remainder(out.privileged.pose[2] - yaw0, 2 * math.pi)
+        for _ in range(turn_steps):
+            out = ep.step(Action(v, omega))
+    return math.remainder(out.privileged.pose[2] - yaw0, 2 * math.pi), out.privileged.speed
+
+
+def test_turn_command_turns_the_robot():
+    turned, _ = _straight_then_turn(flat_world(30.0), 1.0, 0.6, straight_steps=15, turn_steps=30)
     assert 0.6 < turned < 1.8  # commanded 1.2 rad over 2 s
 
 
 def test_the_robot_turns_while_driving_fast():
     """warthog-1's motors lost their torque at 3.6 m/s, so at 2-3 m/s the outer wheels could not
-    drive a turn and a 1 rad/s command gave under 0.2 rad/s (docs/simulation.md)."""
-    with Episode(flat_world(60.0, width=60.0), NO_JITTER, seed=0) as ep:
-        ep.reset()
-        for _ in range(45):
-            out = ep.step(Action(2.5, 0.0))
-        yaw0 = out.privileged.pose[2]
-        for _ in range(15):
-            out = ep.step(Action(2.5, 1.0))
-        turned = math.remainder(out.privileged.pose[2] - yaw0, 2 * math.pi)
-        speed = out.privileged.speed
+    drive a turn and a 1 rad/s command gave under 0.2 rad/s (docs/simulation.md); on warthog-1
+    this drive turned 0.31 rad and ended at 1.81 m/s."""
+    turned, speed = _straight_then_turn(flat_world(60.0, width=60.0), 2.5, 1.0,
+                                        straight_steps=45, turn_steps=15)
     assert turned > 0.8  # commanded 1 rad over 1 s (measured about 1.1 rad/s once turning)
     assert speed > 2.0  # and it keeps its speed doing so
 

@@ -1,15 +1,16 @@
 """RIDER's actor's turn commands against the waypoint's bearing, and what turning does in its data.
 
-docs/rider.md ("Why the actor turns left everywhere") quotes these figures. It needs the run's
-episodes (`results/scratch/rider_local_episodes/` for the shipped checkpoint; not in git) and the
-close-range eval set (`benchmarks/rider_encoder_generalisation.py --collect-eval 30`).
+docs/rider.md ("The actor now steers"; for warthog-1's run "Why the actor turned left everywhere")
+quotes these figures. It needs the run's episodes (`results/scratch/rider_w2_episodes/` for the
+shipped checkpoint, `rider_local_episodes/` for warthog-1's; not in git) and the close-range eval
+set (`benchmarks/rider_encoder_generalisation.py --collect-eval 30`).
 
 Prints, on every `--every`-th replay episode and on the eval set: the actor's mean turn command
 (rad/s) and the share of frames turning left, per waypoint-bearing bin; then, per controller of
 the replay, the commanded turn rate against the yaw rate the robot then made (the motion label).
 
 Run: .venv/bin/python benchmarks/rider_turn_commands.py [--checkpoint methods/checkpoints/rider.pt]
-         [--episodes-dir results/scratch/rider_local_episodes] [--every 40]
+         [--episodes-dir results/scratch/rider_w2_episodes] [--every 40]
 """
 
 from __future__ import annotations
@@ -77,7 +78,7 @@ def command_against_yaw(paths: list[Path], cfg) -> list[str]:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--checkpoint", type=Path, default=Path("methods/checkpoints/rider.pt"))
-    parser.add_argument("--episodes-dir", type=Path, default=Path("results/scratch/rider_local_episodes"))
+    parser.add_argument("--episodes-dir", type=Path, default=Path("results/scratch/rider_w2_episodes"))
     parser.add_argument("--every", type=int, default=40, help="every n-th replay episode for the actor")
     args = parser.parse_args()
     nets, paths = checkpoint_and_episodes(args.checkpoint, args.episodes_dir)

@@ -218,9 +218,8 @@ def test_wall_ahead_neither_plan_runs_into_it():
 def test_on_open_ground_mppi_s_plans_slower_than_mppi_g():
     # With a wall ahead either may be the slower (G can brake where S swerves), so the variants'
     # character is compared where nothing is in the way.
-    elevation, known = wall_grid(x=3.0, half_width=2.0)
-    elevation[:] = 0.0
-    frame = observation(elevation, known, v=1.0)
+    flat = np.zeros(ELEVATION_SHAPE, dtype=np.float32)
+    frame = observation(flat, np.ones(ELEVATION_SHAPE, dtype=bool), v=1.0)
     planned_speed = {cls.name: float(_planned_rollouts(cls, frame)[1][..., 0].mean())
                      for cls in (MPPIS, MPPIG)}
     assert planned_speed["mppi-s"] < planned_speed["mppi-g"]

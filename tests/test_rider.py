@@ -210,7 +210,8 @@ class ToyUnicycle:
         return HeadOutputs(clearance=torch.ones(*n, 8), obstacle=torch.zeros(n),
                            continuation_logit=torch.full(n, 20.0), speed=torch.zeros(n))
 
-    reward_heads = state_heads  # rehearsals read only the reward terms
+    def reward_heads(self, z, with_clearance=False):  # rehearsals read only the reward terms
+        return self.state_heads(z)
 
 
 @pytest.mark.parametrize("estimator", ["reinforce", "dynamics"])

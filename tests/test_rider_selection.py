@@ -32,7 +32,7 @@ class WallAhead:
         dt = 1.0 / self.cfg.model_hz
         return torch.stack([vw[..., 0] * dt, torch.zeros_like(vw[..., 0]), vw[..., 1] * dt], dim=-1)
 
-    def reward_heads(self, z):
+    def reward_heads(self, z, with_clearance=False):  # no clearance head: the margin stays off
         n = z.shape[:-1]
         logit = torch.where(z[..., 0] > 0.3, 20.0, -20.0)
         return HeadOutputs(clearance=torch.zeros(0), obstacle=torch.zeros(n), continuation_logit=logit,

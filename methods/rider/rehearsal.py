@@ -31,7 +31,7 @@ class ImaginationModel(Protocol):
 
     def displacement(self, z: torch.Tensor, action: torch.Tensor) -> torch.Tensor: ...
 
-    # what eq. (2) reads (and the clearance head when asked: `imagined_heads`)
+    # what eq. (2) reads (and the clearance head when `clearance_contact_margin` needs it)
     def reward_heads(self, z: torch.Tensor, with_clearance: bool = False) -> HeadOutputs: ...
 
 
@@ -67,14 +67,6 @@ def step_reward(waypoint: torch.Tensor, next_waypoint: torch.Tensor, next_heads:
     terms = {"r_goal": r_goal, "r_align": r_align, "r_obs": r_obs, "continuation": cont}
     parts = weighted_parts(terms, weights, cfg)
     return parts["goal"] + parts["align"] + parts["obstacle"] + parts["failure"], terms
-
-
-def imagined_heads(model: ImaginationModel, z: torch.Tensor, cfg: RiderConfig) -> HeadOutputs:
-    """The heads `step_reward` reads at an imagined state: the clearance head only where
-    `clearance_contact_margin` uses it."""
-    if cfg.clearance_contact_margin > 0:
-        return model.reward_heads(z, with_clearance=True)
-    return model.reward_heads(z)
 
 
 def clearance_contact(clearance: torch.Tensor, cfg: RiderConfig) -> torch.Tensor:
@@ -114,12 +106,14 @@ def imagine(model: ImaginationModel, actor: Actor, z0: torch.Tensor, waypoint0: 
         zs, goals, pres, rewards, conts = [z], [goal_features(wp, cfg.goal_feature_range)], [], [], []
         entropies: list[torch.Tensor] = []
         terms: dict[str, list[torch.Tensor]] = {}
+        with_clearance = cfg.clearance_contact_margin > 0  # only the margin reads the clearance head
         for _ in range(cfg.horizon):
             pre, entropy = actor.rsample(z, goals[-1], generator)
             action = torch.tanh(pre)
             next_wp = move_waypoint(wp, model.displacement(z, action))
             z_next = model.step(z, action, generator)
-            reward, step_terms = step_reward(wp, next_wp, imagined_heads(model, z_next, cfg), weights, cfg)
+            next_heads = model.reward_heads(z_next, with_clearance)
+            reward, step_terms = step_reward(wp, next_wp, next_heads, weights, cfg)
             for k, v in step_terms.items():
                 terms.setdefault(k, []).append(v)
             pres.append(pre)
@@ -149,13 +143,14 @@ def held_command_returns(model: ImaginationModel, actor: Actor, z0: torch.Tensor
     "align", "obstacle" (eq. (2)'s weighted terms), "failure" (the penalty) and "critic"."""
     z, wp = z0, waypoint0
     total, alive = torch.zeros(len(z0)), torch.ones(len(z0))
+    with_clearance = cfg.clearance_contact_margin > 0
     for t in range(cfg.horizon):
         goal = goal_features(wp, cfg.goal_feature_range)
         held = (holds > t)[:, None]
         action = commands if bool(held.all()) else torch.where(held, commands, actor.mode(z, goal))
         next_wp = move_waypoint(wp, model.displacement(z, action))
         z_next = model.step(z, action, None)
-        reward, terms = step_reward(wp, next_wp, imagined_heads(model, z_next, cfg), weights, cfg)
+        reward, terms = step_reward(wp, next_wp, model.reward_heads(z_next, with_clearance), weights, cfg)
         total += alive * cfg.gamma ** t * reward
         if breakdown is not None:
             for name, part in weighted_parts(terms, weights, cfg).items():

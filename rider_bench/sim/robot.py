@@ -41,8 +41,8 @@ def robot_parameters_digest() -> str:
     registered per robot-model name in `robot_model.ROBOT_MODEL_DIGESTS`."""
     import hashlib
 
-    urdf = resources.files("rider_bench.sim").joinpath("assets", "warthog.urdf").read_bytes()
-    digest = hashlib.sha256(urdf)
+    with open(urdf_path(), "rb") as urdf:
+        digest = hashlib.sha256(urdf.read())
     digest.update(repr((WHEEL_RADIUS, EFFECTIVE_TRACK, BASE_HEIGHT, TYRE_STIFFNESS, TYRE_DAMPING,
                         TyreParams())).encode())
     return digest.hexdigest()[:16]

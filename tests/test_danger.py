@@ -67,3 +67,29 @@ def test_time_to_collision_of_a_parked_car_two_metres_ahead_is_distance_over_spe
     assert time_to_collision(scene(car), 0.0, 0.0, 0.0, 0.0, 0.0, horizon=3.0) == 3.0  # standing still
     # Turning away on a tight arc misses it.
     assert time_to_collision(scene(car), 0.0, 0.0, 0.0, 1.0, 1.5, horizon=3.0) == 3.0
+
+
+def test_probe_commands_cover_the_action_box_and_read_a_parked_car_along_their_own_arcs():
+    """RIDER's probe labels (methods/rider/data.probe_labels): random commands at a frame's pose,
+    each labelled with its own arc's time to collision, so the TTC head sees commands the
+    collection policy did not take."""
+    from types import SimpleNamespace
+
+    from rider_bench.methods.rider.behavior import scale_action
+    from rider_bench.methods.rider.config import RiderConfig
+    from rider_bench.methods.rider.data import probe_labels
+
+    import torch
+
+    cfg = RiderConfig(ttc_probes=1000)
+    car = box(HALF_LENGTH + 2.0 + 2.25, 0.0, 4.5, 1.8, kind="car")  # 2 m from the bumper
+    probes, ttc = probe_labels(SimpleNamespace(obstacles=scene(car)), np.zeros(3), cfg,
+                               np.random.default_rng(0))
+    assert probes.shape == (1000, 2) and ttc.shape == (1000,)
+    assert probes.min() < -0.9 and probes.max() > 0.9  # the whole normalised box
+    vw = scale_action(torch.from_numpy(probes), cfg.max_speed, cfg.max_omega, cfg.reverse_fraction).numpy()
+    straight = (np.abs(vw[:, 1]) < 0.05) & (vw[:, 0] > 1.0)
+    assert straight.sum() >= 3
+    assert ttc[straight] * cfg.ttc_cap == pytest.approx(2.0 / vw[straight, 0], abs=0.11)
+    slow = vw[:, 0] < 2.0 / cfg.ttc_cap - 0.1  # cannot reach the car within the cap
+    assert slow.any() and np.all(ttc[slow] == 1.0)

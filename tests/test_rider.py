@@ -64,6 +64,7 @@ def synthetic_batch(rng: np.random.Generator, batch: int, length: int) -> Sequen
         clearance=torch.from_numpy(clearance), obstacle=torch.zeros(batch, length),
         failure=torch.zeros(batch, length), contact=torch.zeros(batch, length),
         ttc=torch.ones(batch, length), speed=torch.from_numpy(np.linalg.norm(positions, axis=-1)).to(f),
+        probe_action=torch.zeros(batch, length, 0, 2), probe_ttc=torch.zeros(batch, length, 0),
     )
 
 
@@ -212,6 +213,9 @@ class ToyUnicycle:
 
     def reward_heads(self, z, with_clearance=False):  # rehearsals read only the reward terms
         return self.state_heads(z)
+
+    def time_to_collision(self, z, action):  # nothing to hit: every arc is free to the cap
+        return torch.ones(z.shape[:-1])
 
 
 @pytest.mark.parametrize("estimator", ["reinforce", "dynamics"])

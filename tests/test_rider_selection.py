@@ -38,6 +38,10 @@ class WallAhead:
         return HeadOutputs(clearance=torch.zeros(0), obstacle=torch.zeros(n), continuation_logit=logit,
                            speed=torch.zeros(0))
 
+    def time_to_collision(self, z, action):  # the wall z[..., 0] ahead, along the command's arc
+        v = self._vw(action)[..., 0].clamp_min(1e-6)
+        return (z[..., 0] / v / self.cfg.ttc_cap).clamp(0.0, 1.0)
+
 
 def zero_critic(z, goal):
     return torch.zeros(z.shape[:-1])
@@ -91,3 +95,25 @@ def test_the_candidate_set_is_part_of_the_trial_key():
     select = RiderSelectPlanner().config()
     assert select["selection"]["holds"] == list(HOLDS) or select["selection"]["holds"] == HOLDS
     assert {k: v for k, v in select.items() if k != "selection"} == RiderPlanner().config()
+
+
+class BlindContinuation(WallAhead):
+    """The same wall, but the continuation head never predicts a failure (as a head that learned
+    only what the collection policies did next): the wall shows in the time to collision alone."""
+
+    def reward_heads(self, z, with_clearance=False):
+        out = super().reward_heads(z, with_clearance)
+        out.continuation_logit = torch.full_like(out.continuation_logit, 20.0)
+        return out
+
+
+def test_the_arc_time_to_collision_makes_driving_into_a_wall_a_failure_the_continuation_head_misses():
+    model, actor = BlindContinuation(CFG), Actor(CFG)
+    commands = torch.tensor([[1.0, 0.0], [-1.0, 0.0]])  # full speed, standing still; whole horizon
+    holds = torch.tensor([CFG.horizon, CFG.horizon])
+    near_wall, waypoint = torch.tensor([[2.0, 0, 0, 0]]), torch.tensor([[30.0, 0.0]])
+    with_danger = score_plans(model, actor, zero_critic, near_wall, waypoint, commands, holds, CFG)
+    assert with_danger[1] > with_danger[0]  # 2 m from the wall, stopping beats full speed
+    off = RiderConfig(latent_dim=4, actor_hidden=16, critic_hidden=16, arc_danger_time=0.0)
+    without = score_plans(model, actor, zero_critic, near_wall, waypoint, commands, holds, off)
+    assert without[0] > without[1]  # the continuation head alone sends it on

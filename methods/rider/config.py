@@ -19,7 +19,7 @@ ACTOR_GRADIENTS = ("dynamics", "reinforce")
 # Fields added after the shipped checkpoint was saved, with the value a checkpoint without them
 # is read with (the networks it was trained as); at that value they stay out of a trial's key.
 ADDED_FIELDS = {"grid_coordinates": False, "grid_sector_distances": False, "grid_local_clearance": False,
-                "clearance_contact_margin": 0.0}
+                "clearance_contact_margin": 0.0, "arc_danger_time": 0.0}
 # Older still: before `dynamics_residual` D_v predicted z' itself.
 LEGACY_FIELDS = {"dynamics_residual": False, **ADDED_FIELDS}
 # Fields that fix the networks' shapes or what their outputs mean: a checkpoint keeps its own.
@@ -85,6 +85,11 @@ class RiderConfig:
     clearance_cap: float = 5.0  # metres; footprint sweep per sector beyond this is "free"
     failure_horizon: int = 6  # continuation label: "no contact within the next N model steps" (0.8 s)
     ttc_cap: float = 3.0  # seconds; time-to-collision label along the commanded arc is capped here
+    # Each recorded frame also gets the time to collision of this many random commands (uniform
+    # over the normalised action box), from the true obstacles at its pose. Why: the data hold
+    # only the commands the collection policies chose, and a TTC head fitted on those alone,
+    # asked about 29 other arcs, scored R^2 -2.2 (docs/rider.md, "three tries at its foresight").
+    ttc_probes: int = 4
     d_min_body: float = 1.5  # metres from the body's footprint: r_obs counts obstacles nearer than this
     # (the paper's d_min is not given; rider_bench.rewards.D_MIN = 2 m from the centre is 1.25 m from
     # the bumper but 0.6 m from a side)
@@ -121,6 +126,13 @@ class RiderConfig:
     # 0.15), and the 17 Dec actor drove into a tree at 2-3 m/s with P(fail) <= 0.01 while its
     # clearance head read 1.5 -> 0.8 m (docs/rider.md, "The cell-scorer run")
     clearance_contact_margin: float = 0.0
+    # seconds; 0 = off. In rehearsals a command whose predicted time to collision along its own
+    # arc (the TTC head on (z, a), fitted on the probe commands above) is under this also counts
+    # as a contact, from 0 at this time to 1 at 0 s, beside the continuation head. Why: the
+    # continuation head reads z alone, so it can only say what the collection policies usually
+    # did next (they braked), not what this command leads to (docs/rider.md, "Arc danger").
+    # 0.8 s = failure_horizon model steps, the continuation label's own window.
+    arc_danger_time: float = 0.8
     fail_penalty_horizons: float = 1.5  # a predicted failure costs this many horizons of full-speed
     # progress at the current lambda_1 (1.5 x 0.4 x 3 m/s x 15 steps = 27 in the last stage, 6.75 in
     # the first). A fixed 30 against lambda_1 = 0.1 (progress 0.3 a step) made the first stage's

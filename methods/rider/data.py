@@ -20,7 +20,7 @@ from rider_bench.sim.danger import footprint_distances, time_to_collision, wedge
 from rider_bench.trial import EpisodeConfig
 from rider_bench.worlds.world import World
 
-from .behavior import normalise_action
+from .behavior import normalise_action, scale_action
 from .config import RiderConfig
 from .features import frame_arrays
 from .heads import FRONT_SECTORS, N_SECTORS, OBSTACLE_REWARD_FLOOR
@@ -30,7 +30,7 @@ FAILURE_STATES = ("collision", "flip", "water")  # reasons that make the state i
 DANGER_CLEARANCE = 2.0  # metres of footprint sweep ahead under which a frame counts as an approach
 FRAME_KEYS = ("rgb", "depth", "elevation", "known", "state", "waypoint")
 LABEL_KEYS = ("action", "motion", "motion_mask", "clearance", "obstacle", "failure", "contact", "ttc",
-              "speed")
+              "speed", "probe_action", "probe_ttc")
 
 
 @dataclass
@@ -264,6 +264,7 @@ def record_episode(episode, policy: CollectionPolicy, cfg: RiderConfig, seed: in
     prev_remaining: float | None = None
     start_remaining: float | None = None
     last_remaining = 0.0
+    probe_rng = np.random.default_rng(seed + 1)
     action = policy.act(obs)
     while len(frames["state"]) < max_frames:
         v = float(np.clip(action.v, -cfg.reverse_fraction * cfg.max_speed, cfg.max_speed))
@@ -286,6 +287,9 @@ def record_episode(episode, policy: CollectionPolicy, cfg: RiderConfig, seed: in
         if out.obs is not None:
             _append_frame(frames, out.obs, priv, danger_labels(episode, priv, gaps, cfg))
             poses.append(np.asarray(priv.pose, dtype=np.float64))
+            probes, probe_ttc = probe_labels(episode, poses[-1], cfg, probe_rng)
+            frames["probe_action"].append(probes)
+            frames["probe_ttc"].append(probe_ttc)
         if out.done:
             reason = str(out.reason)
             break
@@ -317,6 +321,18 @@ def danger_labels(episode, priv, gaps: np.ndarray, cfg: RiderConfig) -> tuple[np
     clearance = wedge_clearance(episode.obstacles, x, y, yaw, cfg.clearance_cap)
     r_obs = reward_terms(0.0, 0.0, 0.0, gaps, cfg.d_min_body).obstacle
     return clearance.astype(np.float32), max(r_obs, OBSTACLE_REWARD_FLOOR)
+
+
+def probe_labels(episode, pose: np.ndarray, cfg: RiderConfig,
+                 rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+    """`cfg.ttc_probes` random normalised commands (K, 2), uniform over the action box, and the
+    time to collision (K,) of each one's constant arc from `pose` on the true obstacles, / cap:
+    what the TTC head learns for commands the collection policy did not take."""
+    probes = rng.uniform(-1.0, 1.0, size=(cfg.ttc_probes, 2)).astype(np.float32)
+    commands = scale_action(torch.from_numpy(probes), cfg.max_speed, cfg.max_omega, cfg.reverse_fraction)
+    ttc = [time_to_collision(episode.obstacles, *(float(p) for p in pose), float(v), float(w), cfg.ttc_cap)
+           for v, w in commands.tolist()]
+    return probes, np.asarray(ttc, dtype=np.float32) / cfg.ttc_cap
 
 
 def _append_frame(frames: dict[str, list], obs: Observation, priv, labels) -> None:

@@ -33,7 +33,7 @@ from .data import Collector, EpisodeRecord, NearMissPolicy, NoisyExpertPolicy
 from .features import encoder_inputs
 from .heads import FRONT_SECTORS, OBSTACLE_REWARD_FLOOR
 from .planner import DEFAULT_CHECKPOINT
-from .rehearsal import held_command_returns
+from .rehearsal import arc_danger, held_command_returns
 
 
 def r_squared(pred: np.ndarray, target: np.ndarray) -> float:
@@ -57,7 +57,7 @@ def episode_latents(nets: RiderNetworks, rec: EpisodeRecord) -> torch.Tensor:
 def model_report(nets: RiderNetworks, episodes: list[EpisodeRecord]) -> dict:
     cfg, model = nets.cfg, nets.model
     cap = cfg.clearance_cap
-    head_pred: dict[str, list] = {k: [] for k in ("clearance", "obstacle", "speed", "motion")}
+    head_pred: dict[str, list] = {k: [] for k in ("clearance", "obstacle", "speed", "motion", "probe_ttc")}
     head_true: dict[str, list] = {k: [] for k in head_pred}
     horizon_err: dict[int, dict[str, list]] = {k: {"clearance": [], "motion": [], "latent": []}
                                                for k in range(1, cfg.horizon + 1)}
@@ -78,6 +78,12 @@ def model_report(nets: RiderNetworks, episodes: list[EpisodeRecord]) -> dict:
         mask = a["motion_mask"] > 0
         head_pred["motion"].append(model.heads.motion_step(z, action).numpy()[mask])
         head_true["motion"].append(a["motion"][mask])
+        if a.get("probe_action") is not None and a["probe_action"].shape[1] > 0:
+            # time to collision of random commands, the ones no collection policy chose (seconds)
+            probes = torch.as_tensor(a["probe_action"])
+            z_k = z.unsqueeze(1).expand(-1, probes.shape[1], -1)
+            head_pred["probe_ttc"].append(model.heads.time_to_collision(z_k, probes).numpy().ravel() * cfg.ttc_cap)
+            head_true["probe_ttc"].append(a["probe_ttc"].ravel() * cfg.ttc_cap)
         # Open loop from every 4th frame: z~_{t+k} = D_v^k(z_t, a_t..a_{t+k-1}) (means).
         for t in range(0, rec.length - 1, 4):
             zk = z[t:t + 1]
@@ -208,6 +214,8 @@ def collision_foresight(nets: RiderNetworks, crashes: list[EpisodeRecord],
     command actually taken, held) from each of the 6 frames before contact."""
     cfg, model = nets.cfg, nets.model
     hits: dict[int, list[float]] = {k: [] for k in (1, 2, 4, 5, 6, 8)}
+    # as rehearsals read it: the continuation head times the arc danger of the last step's command
+    hits_rehearsal: dict[int, list[float]] = {k: [] for k in hits}
     ranked_safer, returns = [], {name: [] for name in COMMANDS}
     for rec in crashes:
         if rec.reason != "collision" or rec.length < 10:
@@ -218,8 +226,12 @@ def collision_foresight(nets: RiderNetworks, crashes: list[EpisodeRecord],
         for k in hits:
             zk = z[last - k:last - k + 1]
             for t in range(last - k, last):
-                zk = model.dynamics(zk, action[t:t + 1]).mean
-            hits[k].append(float(failure_probability(model, zk, cfg)[0]))
+                z_before, zk = zk, model.dynamics(zk, action[t:t + 1]).mean
+            p_fail = float(failure_probability(model, zk, cfg)[0])
+            hits[k].append(p_fail)
+            danger = arc_danger(model, z_before, action[last - 1:last], cfg)
+            hits_rehearsal[k].append(p_fail if danger is None else
+                                     1.0 - (1.0 - p_fail) * (1.0 - float(danger[0])))
         for t in range(max(last - 6, 0), last):
             wp = torch.as_tensor(rec.arrays["waypoint"][t:t + 1])
             value = {}
@@ -238,6 +250,10 @@ def collision_foresight(nets: RiderNetworks, crashes: list[EpisodeRecord],
                                                      for k, v in hits.items()},
             "share_p_fail_over_half_from_4_to_6_before": float(np.mean(
                 np.array(hits[4] + hits[5] + hits[6]) > 0.5)) if n else float("nan"),
+            "share_rehearsal_p_fail_over_half_from_k_before": {
+                k: float(np.mean(np.array(v) > 0.5)) if v else float("nan") for k, v in hits_rehearsal.items()},
+            "share_rehearsal_p_fail_over_half_from_4_to_6_before": float(np.mean(
+                np.array(hits_rehearsal[4] + hits_rehearsal[5] + hits_rehearsal[6]) > 0.5)) if n else float("nan"),
             "pre_contact_frames": len(ranked_safer),
             "share_brake_or_swerve_ranked_above_driving_on": float(np.mean(ranked_safer)) if ranked_safer
             else float("nan"),

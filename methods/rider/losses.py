@@ -37,6 +37,10 @@ class SequenceBatch:
     contact: torch.Tensor  # (B, L) 1 at the frame where the trial failed
     ttc: torch.Tensor  # (B, L) time to collision along action[t]'s arc / cfg.ttc_cap
     speed: torch.Tensor  # (B, L) m/s
+    # (B, L, K, 2) random normalised commands at frame t and (B, L, K) their time to collision
+    # along their own arcs / cfg.ttc_cap (data.probe_labels); None in batches built without them
+    probe_action: torch.Tensor | None = None
+    probe_ttc: torch.Tensor | None = None
 
     @property
     def shape(self) -> tuple[int, int]:
@@ -65,6 +69,10 @@ def _head_losses(model: WorldModel, z: torch.Tensor, batch: SequenceBatch, sl: s
     motion = ((motion_pred - batch.motion[:, sl]).pow(2).sum(-1) * mask).sum() / denom
     ttc_error = model.heads.time_to_collision(z, batch.action[:, sl]) - batch.ttc[:, sl]
     ttc = (ttc_error.pow(2) * mask).sum() / denom
+    if batch.probe_action is not None and batch.probe_action.shape[2] > 0:
+        probes = batch.probe_action[:, sl]
+        z_k = z.unsqueeze(2).expand(-1, -1, probes.shape[2], -1)
+        ttc = ttc + F.mse_loss(model.heads.time_to_collision(z_k, probes), batch.probe_ttc[:, sl])
     return {
         "motion": motion,
         "clearance": F.mse_loss(out.clearance, clear_target) * 8.0,

@@ -34,6 +34,9 @@ class ImaginationModel(Protocol):
     # what eq. (2) reads (and the clearance head when `clearance_contact_margin` needs it)
     def reward_heads(self, z: torch.Tensor, with_clearance: bool = False) -> HeadOutputs: ...
 
+    # (..., ) time to collision along the command's own arc / ttc_cap (read when arc_danger_time > 0)
+    def time_to_collision(self, z: torch.Tensor, action: torch.Tensor) -> torch.Tensor: ...
+
 
 @dataclass
 class Rollout:
@@ -47,11 +50,13 @@ class Rollout:
 
 
 def step_reward(waypoint: torch.Tensor, next_waypoint: torch.Tensor, next_heads: HeadOutputs,
-                weights: tuple[float, float, float], cfg: RiderConfig) -> tuple[torch.Tensor, dict]:
+                weights: tuple[float, float, float], cfg: RiderConfig,
+                danger: torch.Tensor | None = None) -> tuple[torch.Tensor, dict]:
     """Eq. (2) on imagined quantities. r_goal = d^{t-1} - d^t to the waypoint (floored at the
     switching radius, past which the real route moves on; per second with
     `cfg.goal_reward_per_second`), r_align = max(-1, -|theta|) with theta the waypoint's bearing,
-    r_obs from the obstacle head."""
+    r_obs from the obstacle head. `danger` (`arc_danger`), when given, is a further P(contact)
+    of the step's command, beside the continuation head's."""
     d0 = waypoint.norm(dim=-1).clamp_min(cfg.waypoint_radius)
     d1 = next_waypoint.norm(dim=-1).clamp_min(cfg.waypoint_radius)
     r_goal = (d0 - d1) * (cfg.model_hz if cfg.goal_reward_per_second else 1.0)
@@ -64,6 +69,8 @@ def step_reward(waypoint: torch.Tensor, next_waypoint: torch.Tensor, next_heads:
     cont = torch.sigmoid(next_heads.continuation_logit + math.log(cfg.continuation_pos_weight))
     if cfg.clearance_contact_margin > 0:
         cont = cont * (1.0 - clearance_contact(next_heads.clearance, cfg))
+    if danger is not None:
+        cont = cont * (1.0 - danger)
     terms = {"r_goal": r_goal, "r_align": r_align, "r_obs": r_obs, "continuation": cont}
     parts = weighted_parts(terms, weights, cfg)
     return parts["goal"] + parts["align"] + parts["obstacle"] + parts["failure"], terms
@@ -75,6 +82,16 @@ def clearance_contact(clearance: torch.Tensor, cfg: RiderConfig) -> torch.Tensor
     `cfg.clearance_contact_margin` (`config.py` says why)."""
     front = clearance[..., FRONT_SECTORS].amin(dim=-1) * cfg.clearance_cap
     return (1.0 - front / cfg.clearance_contact_margin).clamp(0.0, 1.0)
+
+
+def arc_danger(model: ImaginationModel, z: torch.Tensor, action: torch.Tensor,
+               cfg: RiderConfig) -> torch.Tensor | None:
+    """P(contact) of holding `action` from z, read from the predicted time to collision along its
+    arc: 1 at 0 s, falling linearly to 0 at `cfg.arc_danger_time`; None when that is 0 (off)."""
+    if cfg.arc_danger_time <= 0:
+        return None
+    seconds = model.time_to_collision(z, action) * cfg.ttc_cap
+    return (1.0 - seconds / cfg.arc_danger_time).clamp(0.0, 1.0)
 
 
 def weighted_parts(terms: dict[str, torch.Tensor], weights: tuple[float, float, float],
@@ -113,7 +130,8 @@ def imagine(model: ImaginationModel, actor: Actor, z0: torch.Tensor, waypoint0: 
             next_wp = move_waypoint(wp, model.displacement(z, action))
             z_next = model.step(z, action, generator)
             next_heads = model.reward_heads(z_next, with_clearance)
-            reward, step_terms = step_reward(wp, next_wp, next_heads, weights, cfg)
+            reward, step_terms = step_reward(wp, next_wp, next_heads, weights, cfg,
+                                             arc_danger(model, z, action, cfg))
             for k, v in step_terms.items():
                 terms.setdefault(k, []).append(v)
             pres.append(pre)
@@ -150,7 +168,8 @@ def held_command_returns(model: ImaginationModel, actor: Actor, z0: torch.Tensor
         action = commands if bool(held.all()) else torch.where(held, commands, actor.mode(z, goal))
         next_wp = move_waypoint(wp, model.displacement(z, action))
         z_next = model.step(z, action, None)
-        reward, terms = step_reward(wp, next_wp, model.reward_heads(z_next, with_clearance), weights, cfg)
+        reward, terms = step_reward(wp, next_wp, model.reward_heads(z_next, with_clearance), weights, cfg,
+                                    arc_danger(model, z, action, cfg))
         total += alive * cfg.gamma ** t * reward
         if breakdown is not None:
             for name, part in weighted_parts(terms, weights, cfg).items():

@@ -57,3 +57,6 @@ class WorldModel(nn.Module):
 
     def reward_heads(self, z: torch.Tensor, with_clearance: bool = False) -> HeadOutputs:
         return self.heads.reward_heads(z, with_clearance)
+
+    def time_to_collision(self, z: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
+        return self.heads.time_to_collision(z, action)

@@ -75,11 +75,11 @@ def test_probe_commands_cover_the_action_box_and_read_a_parked_car_along_their_o
     collection policy did not take."""
     from types import SimpleNamespace
 
+    import torch
+
     from rider_bench.methods.rider.behavior import scale_action
     from rider_bench.methods.rider.config import RiderConfig
     from rider_bench.methods.rider.data import probe_labels
-
-    import torch
 
     cfg = RiderConfig(ttc_probes=1000)
     car = box(HALF_LENGTH + 2.0 + 2.25, 0.0, 4.5, 1.8, kind="car")  # 2 m from the bumper

@@ -573,3 +573,24 @@ def test_local_clearance_scores_cells_and_fits_the_labels_through_its_own_loss()
         scored = scorer(torch.cat([logits, torch.zeros_like(logits)], dim=1)) * 5.0
     assert scored[0, 0] == pytest.approx(0.5, abs=1e-3)
     assert torch.allclose(scored[0, 1:], torch.full((7,), 5.0), atol=1e-3)
+
+
+def test_collision_foresight_reads_the_arc_danger_beside_the_continuation_head_as_rehearsals_do():
+    from rider_bench.methods.rider.checkpoint import RiderNetworks
+    from rider_bench.methods.rider.diagnostics import collision_foresight
+
+    rng = np.random.default_rng(3)
+    crashes = _episodes_from(synthetic_batch(rng, 2, 16))
+    for rec in crashes:
+        rec.reason = "collision"
+    off = collision_foresight(RiderNetworks.create(replace(SMALL, arc_danger_time=0.0)), crashes)
+    assert off["collisions"] == 2
+    head_only = off["share_p_fail_over_half_from_k_before"]
+    assert off["share_rehearsal_p_fail_over_half_from_k_before"] == head_only
+    nets = RiderNetworks.create(replace(SMALL, arc_danger_time=0.8))
+    last = [m for m in nets.model.heads.ttc.modules() if isinstance(m, torch.nn.Linear)][-1]
+    with torch.no_grad():  # a TTC head that reads every arc as already touching
+        last.weight.zero_()
+        last.bias.fill_(-20.0)
+    on = collision_foresight(nets, crashes)
+    assert on["share_rehearsal_p_fail_over_half_from_4_to_6_before"] == 1.0

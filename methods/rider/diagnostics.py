@@ -82,7 +82,8 @@ def model_report(nets: RiderNetworks, episodes: list[EpisodeRecord]) -> dict:
             # time to collision of random commands, the ones no collection policy chose (seconds)
             probes = torch.as_tensor(a["probe_action"])
             z_k = z.unsqueeze(1).expand(-1, probes.shape[1], -1)
-            head_pred["probe_ttc"].append(model.heads.time_to_collision(z_k, probes).numpy().ravel() * cfg.ttc_cap)
+            predicted = model.heads.time_to_collision(z_k, probes).numpy().ravel()
+            head_pred["probe_ttc"].append(predicted * cfg.ttc_cap)
             head_true["probe_ttc"].append(a["probe_ttc"].ravel() * cfg.ttc_cap)
         # Open loop from every 4th frame: z~_{t+k} = D_v^k(z_t, a_t..a_{t+k-1}) (means).
         for t in range(0, rec.length - 1, 4):
@@ -242,6 +243,7 @@ def collision_foresight(nets: RiderNetworks, crashes: list[EpisodeRecord],
             safest_other = max(value["brake"], value["swerve_left"], value["swerve_right"])
             ranked_safer.append(safest_other > value["drive_on"])
     n = len(hits[4])
+    over_half = {k: np.array(v) > 0.5 for k, v in hits_rehearsal.items()}
     return {"collisions": n,
             "p_fail_at_contact_from_k_before": {k: float(np.mean(v)) if v else float("nan")
                                                 for k, v in hits.items()},
@@ -251,9 +253,9 @@ def collision_foresight(nets: RiderNetworks, crashes: list[EpisodeRecord],
             "share_p_fail_over_half_from_4_to_6_before": float(np.mean(
                 np.array(hits[4] + hits[5] + hits[6]) > 0.5)) if n else float("nan"),
             "share_rehearsal_p_fail_over_half_from_k_before": {
-                k: float(np.mean(np.array(v) > 0.5)) if v else float("nan") for k, v in hits_rehearsal.items()},
-            "share_rehearsal_p_fail_over_half_from_4_to_6_before": float(np.mean(
-                np.array(hits_rehearsal[4] + hits_rehearsal[5] + hits_rehearsal[6]) > 0.5)) if n else float("nan"),
+                k: float(v.mean()) if v.size else float("nan") for k, v in over_half.items()},
+            "share_rehearsal_p_fail_over_half_from_4_to_6_before": float(np.concatenate(
+                [over_half[4], over_half[5], over_half[6]]).mean()) if n else float("nan"),
             "pre_contact_frames": len(ranked_safer),
             "share_brake_or_swerve_ranked_above_driving_on": float(np.mean(ranked_safer)) if ranked_safer
             else float("nan"),

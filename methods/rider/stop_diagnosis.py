@@ -88,7 +88,11 @@ def score_frames(planner, rec, stopped: list[int]) -> dict:
         for _ in range(8):
             zk = nets.model.dynamics(zk, held.expand(len(zk), 2)).mean
         p_fail = failure_probability(nets.model, zk, cfg)
+        # the TTC head's time to collision of the command from the stopped frames (what the arc
+        # danger reads in rehearsals, 0 below arc_danger_time = a predicted contact)
+        ttc = nets.model.heads.time_to_collision(z, held.expand(len(z), 2)) * cfg.ttc_cap
         scores[name] = {"return": float(returns.mean()), "p_fail_after_8": float(p_fail.mean()),
+                        "ttc_s": float(ttc.mean()),
                         "terms": {k: round(float(v.mean()), 3) for k, v in parts.items()}}
     actor = nets.actor.mode(z, goal_features(waypoints, cfg.goal_feature_range))
     return {**episode, "waypoint_distance_m": float(waypoints.norm(dim=-1).mean()), "commands": scores,

@@ -17,7 +17,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 from pathlib import Path
 
 import numpy as np
@@ -33,7 +32,7 @@ from .data import Collector, EpisodeRecord, NearMissPolicy, NoisyExpertPolicy
 from .features import encoder_inputs
 from .heads import FRONT_SECTORS, OBSTACLE_REWARD_FLOOR
 from .planner import DEFAULT_CHECKPOINT
-from .rehearsal import arc_danger, held_command_returns
+from .rehearsal import arc_danger, calibrated_continuation, held_command_returns, survival
 
 
 def r_squared(pred: np.ndarray, target: np.ndarray) -> float:
@@ -200,8 +199,7 @@ def policy_comparison(nets: RiderNetworks, episodes: list[EpisodeRecord],
 def failure_probability(model, z: torch.Tensor, cfg) -> torch.Tensor:
     """Calibrated P(contact within cfg.failure_horizon steps) from the continuation head (the
     head is fitted with failures up-weighted, which multiplies its odds; undone as in rehearsals)."""
-    logit = model.state_heads(z).continuation_logit + math.log(cfg.continuation_pos_weight)
-    return 1.0 - torch.sigmoid(logit)
+    return 1.0 - calibrated_continuation(model.state_heads(z).continuation_logit, cfg)
 
 
 COMMANDS = {"drive_on": None, "brake": [-1.0, 0.0], "swerve_left": [0.0, 1.0], "swerve_right": [0.0, -1.0]}
@@ -228,11 +226,10 @@ def collision_foresight(nets: RiderNetworks, crashes: list[EpisodeRecord],
             zk = z[last - k:last - k + 1]
             for t in range(last - k, last):
                 z_before, zk = zk, model.dynamics(zk, action[t:t + 1]).mean
-            p_fail = float(failure_probability(model, zk, cfg)[0])
-            hits[k].append(p_fail)
+            heads = model.state_heads(zk)
+            hits[k].append(float(1.0 - calibrated_continuation(heads.continuation_logit, cfg)[0]))
             danger = arc_danger(model, z_before, action[last - 1:last], cfg)
-            hits_rehearsal[k].append(p_fail if danger is None else
-                                     1.0 - (1.0 - p_fail) * (1.0 - float(danger[0])))
+            hits_rehearsal[k].append(float(1.0 - survival(heads, cfg, danger)[0]))
         for t in range(max(last - 6, 0), last):
             wp = torch.as_tensor(rec.arrays["waypoint"][t:t + 1])
             value = {}

@@ -63,17 +63,30 @@ def step_reward(waypoint: torch.Tensor, next_waypoint: torch.Tensor, next_heads:
     theta = torch.atan2(next_waypoint[..., 1], next_waypoint[..., 0]).abs()
     r_align = torch.clamp(-theta, min=-1.0)
     r_obs = next_heads.obstacle
-    # The head is fitted with failures up-weighted by pos_weight w, which multiplies its failure
-    # odds by w; undo that here so the failure penalty uses calibrated probabilities (measured:
-    # without this the actor learned to stand still, every move looking ~20x too risky).
-    cont = torch.sigmoid(next_heads.continuation_logit + math.log(cfg.continuation_pos_weight))
-    if cfg.clearance_contact_margin > 0:
-        cont = cont * (1.0 - clearance_contact(next_heads.clearance, cfg))
-    if danger is not None:
-        cont = cont * (1.0 - danger)
-    terms = {"r_goal": r_goal, "r_align": r_align, "r_obs": r_obs, "continuation": cont}
+    terms = {"r_goal": r_goal, "r_align": r_align, "r_obs": r_obs,
+             "continuation": survival(next_heads, cfg, danger)}
     parts = weighted_parts(terms, weights, cfg)
     return parts["goal"] + parts["align"] + parts["obstacle"] + parts["failure"], terms
+
+
+def calibrated_continuation(logit: torch.Tensor, cfg: RiderConfig) -> torch.Tensor:
+    """P(no contact within the label's N steps) from the continuation head's logit. The head is
+    fitted with failures up-weighted by pos_weight w, which multiplies its failure odds by w;
+    undone here (measured: without this the actor learned to stand still, every move looking
+    ~20x too risky)."""
+    return torch.sigmoid(logit + math.log(cfg.continuation_pos_weight))
+
+
+def survival(heads: HeadOutputs, cfg: RiderConfig, danger: torch.Tensor | None = None) -> torch.Tensor:
+    """P(the state is not a failure) as rehearsals read it: the calibrated continuation head,
+    times (1 - the clearance margin's contact) when `clearance_contact_margin` is on, times
+    (1 - `danger`), the arc danger of the step's command, when given."""
+    cont = calibrated_continuation(heads.continuation_logit, cfg)
+    if cfg.clearance_contact_margin > 0:
+        cont = cont * (1.0 - clearance_contact(heads.clearance, cfg))
+    if danger is not None:
+        cont = cont * (1.0 - danger)
+    return cont
 
 
 def clearance_contact(clearance: torch.Tensor, cfg: RiderConfig) -> torch.Tensor:
@@ -92,6 +105,20 @@ def arc_danger(model: ImaginationModel, z: torch.Tensor, action: torch.Tensor,
         return None
     seconds = model.time_to_collision(z, action) * cfg.ttc_cap
     return (1.0 - seconds / cfg.arc_danger_time).clamp(0.0, 1.0)
+
+
+def imagined_step(model: ImaginationModel, z: torch.Tensor, waypoint: torch.Tensor, action: torch.Tensor,
+                  weights: tuple[float, float, float], cfg: RiderConfig,
+                  generator: torch.Generator | None) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor, dict]:
+    """One rehearsal step from (z, waypoint) under `action` -> (z', waypoint', reward, terms):
+    what `imagine` and `held_command_returns` both advance by."""
+    next_wp = move_waypoint(waypoint, model.displacement(z, action))
+    z_next = model.step(z, action, generator)
+    # only the clearance margin reads the clearance head (a third of the heads' cost)
+    next_heads = model.reward_heads(z_next, with_clearance=cfg.clearance_contact_margin > 0)
+    danger = arc_danger(model, z, action, cfg)
+    reward, terms = step_reward(waypoint, next_wp, next_heads, weights, cfg, danger)
+    return z_next, next_wp, reward, terms
 
 
 def weighted_parts(terms: dict[str, torch.Tensor], weights: tuple[float, float, float],
@@ -123,15 +150,10 @@ def imagine(model: ImaginationModel, actor: Actor, z0: torch.Tensor, waypoint0: 
         zs, goals, pres, rewards, conts = [z], [goal_features(wp, cfg.goal_feature_range)], [], [], []
         entropies: list[torch.Tensor] = []
         terms: dict[str, list[torch.Tensor]] = {}
-        with_clearance = cfg.clearance_contact_margin > 0  # only the margin reads the clearance head
         for _ in range(cfg.horizon):
             pre, entropy = actor.rsample(z, goals[-1], generator)
-            action = torch.tanh(pre)
-            next_wp = move_waypoint(wp, model.displacement(z, action))
-            z_next = model.step(z, action, generator)
-            next_heads = model.reward_heads(z_next, with_clearance)
-            reward, step_terms = step_reward(wp, next_wp, next_heads, weights, cfg,
-                                             arc_danger(model, z, action, cfg))
+            z_next, next_wp, reward, step_terms = imagined_step(model, z, wp, torch.tanh(pre), weights, cfg,
+                                                                generator)
             for k, v in step_terms.items():
                 terms.setdefault(k, []).append(v)
             pres.append(pre)
@@ -161,15 +183,11 @@ def held_command_returns(model: ImaginationModel, actor: Actor, z0: torch.Tensor
     "align", "obstacle" (eq. (2)'s weighted terms), "failure" (the penalty) and "critic"."""
     z, wp = z0, waypoint0
     total, alive = torch.zeros(len(z0)), torch.ones(len(z0))
-    with_clearance = cfg.clearance_contact_margin > 0
     for t in range(cfg.horizon):
         goal = goal_features(wp, cfg.goal_feature_range)
         held = (holds > t)[:, None]
         action = commands if bool(held.all()) else torch.where(held, commands, actor.mode(z, goal))
-        next_wp = move_waypoint(wp, model.displacement(z, action))
-        z_next = model.step(z, action, None)
-        reward, terms = step_reward(wp, next_wp, model.reward_heads(z_next, with_clearance), weights, cfg,
-                                    arc_danger(model, z, action, cfg))
+        z_next, next_wp, reward, terms = imagined_step(model, z, wp, action, weights, cfg, None)
         total += alive * cfg.gamma ** t * reward
         if breakdown is not None:
             for name, part in weighted_parts(terms, weights, cfg).items():

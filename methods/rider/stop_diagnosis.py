@@ -90,7 +90,7 @@ def score_frames(planner, rec, stopped: list[int]) -> dict:
         p_fail = failure_probability(nets.model, zk, cfg)
         # the TTC head's time to collision of the command from the stopped frames (what the arc
         # danger reads in rehearsals, 0 below arc_danger_time = a predicted contact)
-        ttc = nets.model.heads.time_to_collision(z, held.expand(len(z), 2)) * cfg.ttc_cap
+        ttc = nets.model.time_to_collision(z, held.expand(len(z), 2)) * cfg.ttc_cap
         scores[name] = {"return": float(returns.mean()), "p_fail_after_8": float(p_fail.mean()),
                         "ttc_s": float(ttc.mean()),
                         "terms": {k: round(float(v.mean()), 3) for k, v in parts.items()}}

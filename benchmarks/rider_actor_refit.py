@@ -78,7 +78,9 @@ def drive_trials(checkpoint: Path, world_name: str, section: str, trials: int) -
     world = load_world(world_name, section=section)
     for index in range(trials):
         result = run_trial(world, RiderPlanner(checkpoint), seed=trial_seed(0, index))
-        print(f"trial {index}: {result.reason} after {result.distance:.1f} m, {result.time:.1f} s")
+        print(f"trial {index}: {result.reason} after {result.distance:.1f} m driven, {result.time:.1f} s,"
+              f" {result.final_goal_distance:.1f} m from the goal"
+              f" {json.dumps(result.cause) if result.cause else ''}")
 
 
 def main() -> None:

@@ -117,3 +117,31 @@ def test_the_arc_time_to_collision_makes_driving_into_a_wall_a_failure_the_conti
     off = RiderConfig(latent_dim=4, actor_hidden=16, critic_hidden=16, arc_danger_time=0.0)
     without = score_plans(model, actor, zero_critic, near_wall, waypoint, commands, holds, off)
     assert without[0] > without[1]  # the continuation head alone sends it on
+
+
+class FearfulContinuation(WallAhead):
+    """The wall far away, but a continuation head that reads failure everywhere (as one whose
+    label came from collection policies that often hit something at such a place)."""
+
+    def reward_heads(self, z, with_clearance=False):
+        out = super().reward_heads(z, with_clearance)
+        out.continuation_logit = torch.full_like(out.continuation_logit, -2.0)
+        return out
+
+
+def test_without_the_continuation_head_in_rehearsals_only_the_arc_danger_fails_a_step():
+    model, actor = FearfulContinuation(CFG), Actor(CFG)
+    commands = torch.tensor([[1.0, 0.0], [-1.0, 0.0]])
+    holds = torch.tensor([CFG.horizon, CFG.horizon])
+    open_ground, waypoint = torch.tensor([[40.0, 0, 0, 0]]), torch.tensor([[30.0, 0.0]])
+    with_head = score_plans(model, actor, zero_critic, open_ground, waypoint, commands, holds, CFG)
+    without_cfg = RiderConfig(latent_dim=4, actor_hidden=16, critic_hidden=16,
+                              continuation_head_in_rehearsal=False)
+    without = score_plans(model, actor, zero_critic, open_ground, waypoint, commands, holds, without_cfg)
+    # the head's failure costs every command alike, so both lose; without it the full-speed plan
+    # earns its progress and nothing fails (the wall is 13 s away, past the arc danger)
+    assert with_head[0] < without[0] and with_head[1] < without[1]
+    assert without[0] > without[1] > -1e-3
+    near_wall = torch.tensor([[2.0, 0, 0, 0]])  # and the arc danger still stops it at a wall
+    at_wall = score_plans(model, actor, zero_critic, near_wall, waypoint, commands, holds, without_cfg)
+    assert at_wall[1] > at_wall[0]

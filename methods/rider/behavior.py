@@ -14,7 +14,7 @@ from torch import nn
 
 from .config import RiderConfig
 from .dynamics import ACTION_DIM
-from .features import GOAL_FEATURES
+from .features import GOAL_FEATURES, MIRROR_PLANE
 from .latent import mlp
 
 LOG_STD_MIN, LOG_STD_MAX = -4.0, 0.5
@@ -51,6 +51,17 @@ class Actor(nn.Module):
     def mode(self, z: torch.Tensor, goal: torch.Tensor) -> torch.Tensor:
         mean, _ = self(z, goal)
         return torch.tanh(mean)
+
+
+def mirror_asymmetry(actor: Actor, z: torch.Tensor, goal: torch.Tensor, z_mirror: torch.Tensor,
+                     goal_mirror: torch.Tensor) -> torch.Tensor:
+    """Mean squared gap between the actor's pre-tanh mean at a mirrored frame and the mirror of
+    its mean at the frame itself (same speed, opposite turn): 0 for a left-right symmetric policy.
+    z_mirror is T_u's latent of the mirrored observation (`features.mirror_inputs`), goal_mirror
+    the goal features of the mirrored waypoint."""
+    mean, _ = actor(z, goal)
+    mean_mirror, _ = actor(z_mirror, goal_mirror)
+    return (mean_mirror - mean * MIRROR_PLANE).pow(2).sum(-1).mean()
 
 
 def gaussian_entropy(log_std: torch.Tensor) -> torch.Tensor:

@@ -19,7 +19,8 @@ ACTOR_GRADIENTS = ("dynamics", "reinforce")
 # Fields added after the shipped checkpoint was saved, with the value a checkpoint without them
 # is read with (the networks it was trained as); at that value they stay out of a trial's key.
 ADDED_FIELDS = {"grid_coordinates": False, "grid_sector_distances": False, "grid_local_clearance": False,
-                "clearance_contact_margin": 0.0, "arc_danger_time": 0.0}
+                "clearance_contact_margin": 0.0, "arc_danger_time": 0.0,
+                "continuation_head_in_rehearsal": True, "actor_mirror_weight": 0.0}
 # Older still: before `dynamics_residual` D_v predicted z' itself.
 LEGACY_FIELDS = {"dynamics_residual": False, **ADDED_FIELDS}
 # Fields that fix the networks' shapes or what their outputs mean: a checkpoint keeps its own.
@@ -112,6 +113,12 @@ class RiderConfig:
     # of tanh's flat tails. Measured: the first-stage actor learned to stop with a pre-tanh speed
     # mean of -12.5 (median over 851 frames), where tanh's gradient is ~1e-10, and stayed stopped
     # in the last stage although its own model scored full speed 3.5 higher than its policy
+    # weight of the actor's mirror asymmetry (behavior.mirror_asymmetry) on the imagination starts;
+    # 0 = off. Why: every run's actor turned left with the waypoint straight ahead (+0.86 and
+    # +1.26 rad/s, 81-95 % of frames) although its own model rates driving straight best there
+    # (imagined return 8.3 against 3.9 for a 1 rad/s left turn at 1.5 m/s); it drifted left of
+    # the route and stopped facing roadside obstacles (docs/rider.md, "The left bias").
+    actor_mirror_weight: float = 0.0
     actor_hidden: int = 128
     critic_hidden: int = 128
     critic_ema: float = 0.02  # target critic update rate
@@ -133,6 +140,13 @@ class RiderConfig:
     # did next (they braked), not what this command leads to (docs/rider.md, "Arc danger").
     # 0.8 s = failure_horizon model steps, the continuation label's own window.
     arc_danger_time: float = 0.8
+    # Whether rehearsals read the continuation head (z alone) as P(no contact) beside the arc
+    # danger. Off: the arc danger alone says whether a step fails. Why: the head's label is what
+    # the collection policies did next, so where they often hit something (near-miss runs at lamp
+    # posts) it fails every command alike; the 17 Dec arc-danger actor stood 2.5 m short of a lamp
+    # post 1.5 m beside the route, the head's failure term -10.5 at 1.5 m/s over 2 s against 1.6-2.5
+    # of progress, while the TTC head read every command free (docs/rider.md).
+    continuation_head_in_rehearsal: bool = True
     fail_penalty_horizons: float = 1.5  # a predicted failure costs this many horizons of full-speed
     # progress at the current lambda_1 (1.5 x 0.4 x 3 m/s x 15 steps = 27 in the last stage, 6.75 in
     # the first). A fixed 30 against lambda_1 = 0.1 (progress 0.3 a step) made the first stage's

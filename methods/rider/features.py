@@ -64,6 +64,22 @@ def encoder_inputs(rgb: np.ndarray | torch.Tensor, depth: np.ndarray | torch.Ten
     return image, grid, state_t
 
 
+# The left-right mirror (y -> -y in the robot frame). The body, the camera (on the centre line,
+# symmetric field of view) and the robot-centred grid are symmetric, so a mirrored frame is one
+# the robot could see in the mirrored world. State entries whose sign flips: roll (3), lateral
+# velocity (7), roll and yaw rate (9, 11), lateral acceleration (13).
+MIRROR_STATE_SIGN = torch.ones(STATE_DIM)
+MIRROR_STATE_SIGN[[3, 7, 9, 11, 13]] = -1.0
+MIRROR_PLANE = torch.tensor([1.0, -1.0])  # (x, y) waypoints, and (v, omega) commands alike
+
+
+def mirror_inputs(image: torch.Tensor, grid: torch.Tensor,
+                  state: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+    """`encoder_inputs`' outputs of a frame -> those of its mirror image: camera columns reversed
+    (image N,4,H,W), grid columns (which run along +y) reversed, the state's lateral signs flipped."""
+    return image.flip(-1), grid.flip(-1), state * MIRROR_STATE_SIGN
+
+
 def _tensor(a: np.ndarray | torch.Tensor) -> torch.Tensor:
     """A tensor view of a batch; observation arrays are read-only (the episode freezes them), and
     torch warns on those, so they are copied (a frame is a few kB)."""

@@ -80,8 +80,12 @@ def calibrated_continuation(logit: torch.Tensor, cfg: RiderConfig) -> torch.Tens
 def survival(heads: HeadOutputs, cfg: RiderConfig, danger: torch.Tensor | None = None) -> torch.Tensor:
     """P(the state is not a failure) as rehearsals read it: the calibrated continuation head,
     times (1 - the clearance margin's contact) when `clearance_contact_margin` is on, times
-    (1 - `danger`), the arc danger of the step's command, when given."""
-    cont = calibrated_continuation(heads.continuation_logit, cfg)
+    (1 - `danger`), the arc danger of the step's command, when given. Without
+    `continuation_head_in_rehearsal` the head is left out (1 in its place)."""
+    if cfg.continuation_head_in_rehearsal:
+        cont = calibrated_continuation(heads.continuation_logit, cfg)
+    else:
+        cont = torch.ones_like(heads.continuation_logit)
     if cfg.clearance_contact_margin > 0:
         cont = cont * (1.0 - clearance_contact(heads.clearance, cfg))
     if danger is not None:

@@ -27,9 +27,10 @@ COMMANDS = {"stop": (-1.0, 0.0), "0.75 m/s straight": (-0.5, 0.0), "1.5 m/s stra
 STOPPED_SPEED = 0.05  # m/s
 
 
-def drive(world_name: str, seconds: float, checkpoint: str | None, select: bool = False):
-    """One episode of the planner (`rider`, or `rider-select` with `select`) on the eval route at
-    the training rates -> (planner, record)."""
+def drive(world_name: str, seconds: float, checkpoint: str | None, select: bool = False,
+          section: str = "eval"):
+    """One episode of the planner (`rider`, or `rider-select` with `select`) on the section's route
+    at the training rates -> (planner, record)."""
     from rider_bench.sim.episode import Episode
     from rider_bench.trial import EpisodeConfig
     from rider_bench.worlds.generate import load_world
@@ -50,7 +51,7 @@ def drive(world_name: str, seconds: float, checkpoint: str | None, select: bool 
         def act(self, obs):
             return planner.act(obs)
 
-    episode = Episode(load_world(world_name, section="eval"),
+    episode = Episode(load_world(world_name, section=section),
                       EpisodeConfig(obs_hz=cfg.model_hz, control_hz=cfg.collect_control_hz,
                                     max_speed=cfg.max_speed, max_omega=cfg.max_omega), seed=0)
     try:
@@ -106,10 +107,11 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--world", default="urban")
     parser.add_argument("--seconds", type=float, default=25.0)
     parser.add_argument("--checkpoint", default=None)
+    parser.add_argument("--section", default="eval", choices=["train", "eval"])
     parser.add_argument("--select", action="store_true", help="drive rider-select instead of rider")
     args = parser.parse_args(argv)
     torch.set_num_threads(1)
-    planner, rec = drive(args.world, args.seconds, args.checkpoint, args.select)
+    planner, rec = drive(args.world, args.seconds, args.checkpoint, args.select, args.section)
     print(json.dumps(score_stopped_frames(planner, rec), indent=2))
 
 

@@ -25,13 +25,13 @@ from rider_bench.planner import Action, Observation, Task
 from rider_bench.rewards import FINAL_WEIGHTS, curriculum_weights
 from rider_bench.worlds.world import World
 
-from .behavior import scale_action
+from .behavior import mirror_asymmetry, scale_action
 from .checkpoint import RiderNetworks, load_checkpoint, save_checkpoint
 from .collection import EpisodeFolder, make_policies, policy_for_episode, start_background, stop_background
 from .config import Budget, RiderConfig, get_budget
 from .data import Collector, ReplayBuffer
 from .dynamics_refit import LatentReplay, refit_dynamics, residual_config
-from .features import encoder_inputs, frame_arrays, goal_features
+from .features import MIRROR_PLANE, encoder_inputs, frame_arrays, goal_features, mirror_inputs
 from .losses import kl_warmup_scale, world_model_losses
 from .planner import DEFAULT_CHECKPOINT
 from .rehearsal import ReturnScale, actor_critic_losses, dynamics_actor_critic_losses, imagine
@@ -126,6 +126,8 @@ class Learner:
                                                     batch.state, cfg.depth_range, cfg.elevation_scale)
                 # The posterior mean, as the planner reads it (a sample's noise is not what it sees)
                 z0 = nets.model.encode(image, grid, state).mean
+                if cfg.actor_mirror_weight > 0:
+                    z0_mirror = nets.model.encode(*mirror_inputs(image, grid, state)).mean
             differentiable = cfg.actor_gradient == "dynamics"
             rollout = imagine(nets.model, nets.actor, z0, batch.waypoint.reshape(-1, 2), weights, cfg,
                               self.generator, differentiable=differentiable)
@@ -139,6 +141,12 @@ class Learner:
             pre_mean, _ = nets.actor(rollout.z[:-1].detach(), rollout.goal[:-1].detach())
             losses["actor_mean_penalty"] = cfg.actor_mean_penalty * pre_mean.pow(2).mean()
             losses["actor"] = losses["actor"] + losses["actor_mean_penalty"]
+            if cfg.actor_mirror_weight > 0:
+                waypoint = batch.waypoint.reshape(-1, 2)
+                losses["actor_mirror"] = mirror_asymmetry(
+                    nets.actor, z0, goal_features(waypoint, cfg.goal_feature_range), z0_mirror,
+                    goal_features(waypoint * MIRROR_PLANE, cfg.goal_feature_range))
+                losses["actor"] = losses["actor"] + cfg.actor_mirror_weight * losses["actor_mirror"]
             self.opt_actor.zero_grad()
             losses["actor"].backward()
             torch.nn.utils.clip_grad_norm_(nets.actor.parameters(), cfg.grad_clip)

@@ -33,7 +33,8 @@ def a_frame_with_a_box_on_the_left():
     elevation[box] = 0.8
     state = np.zeros(STATE_DIM, dtype=np.float32)
     state[3], state[7], state[11], state[6] = 0.1, -0.4, 0.5, 2.0  # roll, vy, yaw rate, vx
-    return encoder_inputs(rgb[None], depth[None], elevation[None], known[None], state[None], 10.0, 1.0), xy, box
+    inputs = encoder_inputs(rgb[None], depth[None], elevation[None], known[None], state[None], 10.0, 1.0)
+    return inputs, xy, box
 
 
 def test_the_mirror_puts_a_left_obstacle_on_the_right_and_undoes_itself():

@@ -2,11 +2,14 @@
 
 from __future__ import annotations
 
+import math
+
 import torch
 
 from rider_bench.methods.rider.behavior import Actor, scale_action
 from rider_bench.methods.rider.config import RiderConfig
 from rider_bench.methods.rider.heads import HeadOutputs
+from rider_bench.methods.rider.rehearsal import SweptClearance, swept_contact
 from rider_bench.methods.rider.selection import HOLDS, candidate_plans, score_plans
 
 CFG = RiderConfig(latent_dim=4, actor_hidden=16, critic_hidden=16)
@@ -145,3 +148,44 @@ def test_without_the_continuation_head_in_rehearsals_only_the_arc_danger_fails_a
     near_wall = torch.tensor([[2.0, 0, 0, 0]])  # and the arc danger still stops it at a wall
     at_wall = score_plans(model, actor, zero_critic, near_wall, waypoint, commands, holds, without_cfg)
     assert at_wall[1] > at_wall[0]
+
+
+def test_the_start_frames_clearance_counts_as_contact_once_the_imagined_travel_reaches_it():
+    cfg = RiderConfig(latent_dim=4, actor_hidden=16, critic_hidden=16, swept_contact_margin=0.5)
+    free = torch.full((1, 8), cfg.clearance_cap)
+    free[0, 0] = 2.0  # something 2 m ahead of the footprint; every other sector free to the cap
+    ahead = lambda x: float(swept_contact(free, torch.tensor([[x, 0.0]]), cfg)[0])  # noqa: E731
+    assert ahead(0.0) == 0.0 and ahead(1.0) == 0.0  # standing, or 1 m short of the margin
+    assert abs(ahead(1.8) - 0.6) < 1e-6 and ahead(2.1) == 1.0
+    assert float(swept_contact(free, torch.tensor([[0.0, 3.0]]), cfg)[0]) == 0.0  # left: at the cap
+    tight = torch.full((1, 8), 0.1)  # boxed in: standing still is still not a contact
+    assert float(swept_contact(tight, torch.zeros(1, 2), cfg)[0]) == 0.0
+    # the pose composes each step in the robot frame of that step: 1 m ahead, a quarter turn left,
+    # then 1 m "ahead" again lands at (1, 1), in the front-left sector (free to the cap here)
+    swept = SweptClearance(free / cfg.clearance_cap, cfg)
+    swept.advance(torch.tensor([[1.0, 0.0, math.pi / 2]]))
+    assert float(swept.advance(torch.tensor([[1.0, 0.0, 0.0]]))[0]) == 0.0
+    assert torch.allclose(swept.pose[0, :2], torch.tensor([1.0, 1.0]), atol=1e-6)
+
+
+def test_with_the_swept_clearance_a_wall_the_start_frame_saw_stops_a_model_that_forgets_it():
+    class Forgetful(BlindContinuation):  # D_v forgets the wall after one step; no TTC head
+        def step(self, z, action, generator):
+            return torch.cat([torch.full_like(z[..., :1], 40.0), z[..., 1:]], dim=-1)
+
+        def time_to_collision(self, z, action):
+            return torch.ones(z.shape[:-1])
+
+        def reward_heads(self, z, with_clearance=False):
+            out = super().reward_heads(z, with_clearance)
+            out.clearance = (z[..., :1] / self.cfg.clearance_cap).clamp(0, 1).expand(*z.shape[:-1], 8)
+            return out
+
+    commands = torch.tensor([[1.0, 0.0], [-1.0, 0.0]])
+    holds = torch.tensor([CFG.horizon, CFG.horizon])
+    near_wall, waypoint = torch.tensor([[2.0, 0, 0, 0]]), torch.tensor([[30.0, 0.0]])
+    off = score_plans(Forgetful(CFG), Actor(CFG), zero_critic, near_wall, waypoint, commands, holds, CFG)
+    assert off[0] > off[1]  # nothing in the model remembers the wall: full speed looks best
+    cfg = RiderConfig(latent_dim=4, actor_hidden=16, critic_hidden=16, swept_contact_margin=0.5)
+    on = score_plans(Forgetful(cfg), Actor(cfg), zero_critic, near_wall, waypoint, commands, holds, cfg)
+    assert on[1] > on[0]

@@ -20,7 +20,8 @@ ACTOR_GRADIENTS = ("dynamics", "reinforce")
 # is read with (the networks it was trained as); at that value they stay out of a trial's key.
 ADDED_FIELDS = {"grid_coordinates": False, "grid_sector_distances": False, "grid_local_clearance": False,
                 "clearance_contact_margin": 0.0, "arc_danger_time": 0.0,
-                "continuation_head_in_rehearsal": True, "actor_mirror_weight": 0.0}
+                "continuation_head_in_rehearsal": True, "actor_mirror_weight": 0.0,
+                "swept_contact_margin": 0.0}
 # Older still: before `dynamics_residual` D_v predicted z' itself.
 LEGACY_FIELDS = {"dynamics_residual": False, **ADDED_FIELDS}
 # Fields that fix the networks' shapes or what their outputs mean: a checkpoint keeps its own.
@@ -147,6 +148,13 @@ class RiderConfig:
     # post 1.5 m beside the route, the head's failure term -10.5 at 1.5 m/s over 2 s against 1.6-2.5
     # of progress, while the TTC head read every command free (docs/rider.md).
     continuation_head_in_rehearsal: bool = True
+    # metres; 0 = off. In rehearsals the start frame's clearance head is read as a map: once the
+    # imagined travel from the start comes within this margin of its sector's free distance, the
+    # step counts as a contact (`rehearsal.SweptClearance`), beside the arc danger. Why: the
+    # clearance head reads close obstacles well (front R^2 0.88 on eval; 0.66 / 0.40 / 0.45 m
+    # against true 0.76 / 0.55 / 0.33 m before the traced tree) while the TTC head read 2.0-2.5 s
+    # against a true 0.1-0.3 s there, and D_v's later latents forget what the start frame saw.
+    swept_contact_margin: float = 0.0
     fail_penalty_horizons: float = 1.5  # a predicted failure costs this many horizons of full-speed
     # progress at the current lambda_1 (1.5 x 0.4 x 3 m/s x 15 steps = 27 in the last stage, 6.75 in
     # the first). A fixed 30 against lambda_1 = 0.1 (progress 0.3 a step) made the first stage's

@@ -111,16 +111,66 @@ def arc_danger(model: ImaginationModel, z: torch.Tensor, action: torch.Tensor,
     return (1.0 - seconds / cfg.arc_danger_time).clamp(0.0, 1.0)
 
 
+class SweptClearance:
+    """The start frame's clearance head read as a map for the whole rehearsal: the footprint's free
+    travel toward each of the 8 sectors (sector k centred k x 45 degrees counter-clockwise from
+    forward), and the robot's imagined pose in that frame since (from the motion head). Static
+    obstacles stay where the start frame saw them, so a rollout that travels a sector's free
+    distance has reached what that sector holds, whatever D_v's later latents say (used when
+    `swept_contact_margin` > 0; `config.py` says why)."""
+
+    def __init__(self, clearance: torch.Tensor, cfg: RiderConfig) -> None:
+        self.free = clearance * cfg.clearance_cap  # (N, 8) metres
+        self.pose = clearance.new_zeros(*clearance.shape[:-1], 3)  # (x, y, yaw) in the start frame
+        self.cfg = cfg
+
+    def advance(self, displacement: torch.Tensor) -> torch.Tensor:
+        """Move by one step's (dx, dy, dyaw) in the current robot frame -> (N,) P(contact) after it."""
+        x, y, yaw = self.pose.unbind(-1)
+        dx, dy, dyaw = displacement.unbind(-1)
+        c, s = torch.cos(yaw), torch.sin(yaw)
+        self.pose = torch.stack([x + c * dx - s * dy, y + s * dx + c * dy, yaw + dyaw], dim=-1)
+        return swept_contact(self.free, self.pose[..., :2], self.cfg)
+
+
+def swept_contact(free: torch.Tensor, travel: torch.Tensor, cfg: RiderConfig) -> torch.Tensor:
+    """(..., 8) free travel per sector (m) and (..., 2) travel from the start (m) -> (...,) P(contact):
+    0 until the travel comes within `swept_contact_margin` of its sector's free distance, 1 from
+    there on; nothing at the cap (free as far as the label reads) and nothing without travel (the
+    factor on distance travelled: standing beside an obstacle is not a contact)."""
+    margin = cfg.swept_contact_margin
+    dist = travel.norm(dim=-1)
+    bearing = torch.atan2(travel[..., 1], travel[..., 0])
+    sector = torch.remainder(torch.round(bearing / (math.pi / 4)), 8).long()
+    sector_free = free.gather(-1, sector.unsqueeze(-1)).squeeze(-1)
+    reached = ((dist - sector_free) / margin + 1.0).clamp(0.0, 1.0) * (dist / margin).clamp(0.0, 1.0)
+    return torch.where(sector_free >= 0.999 * cfg.clearance_cap, torch.zeros_like(reached), reached)
+
+
+def start_map(model: ImaginationModel, z0: torch.Tensor, cfg: RiderConfig) -> SweptClearance | None:
+    """The swept-clearance map of a rehearsal starting at z0, or None when `swept_contact_margin` is 0."""
+    if cfg.swept_contact_margin <= 0:
+        return None
+    return SweptClearance(model.reward_heads(z0, with_clearance=True).clearance, cfg)
+
+
 def imagined_step(model: ImaginationModel, z: torch.Tensor, waypoint: torch.Tensor, action: torch.Tensor,
                   weights: tuple[float, float, float], cfg: RiderConfig,
-                  generator: torch.Generator | None) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor, dict]:
+                  generator: torch.Generator | None,
+                  swept: SweptClearance | None = None) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor,
+                                                                dict]:
     """One rehearsal step from (z, waypoint) under `action` -> (z', waypoint', reward, terms):
-    what `imagine` and `held_command_returns` both advance by."""
-    next_wp = move_waypoint(waypoint, model.displacement(z, action))
+    what `imagine` and `held_command_returns` both advance by. `swept`, the rehearsal's start map
+    (`start_map`), is advanced too, and its contact joins the arc danger."""
+    displacement = model.displacement(z, action)
+    next_wp = move_waypoint(waypoint, displacement)
     z_next = model.step(z, action, generator)
     # only the clearance margin reads the clearance head (a third of the heads' cost)
     next_heads = model.reward_heads(z_next, with_clearance=cfg.clearance_contact_margin > 0)
     danger = arc_danger(model, z, action, cfg)
+    if swept is not None:
+        contact = swept.advance(displacement)
+        danger = contact if danger is None else 1.0 - (1.0 - danger) * (1.0 - contact)
     reward, terms = step_reward(waypoint, next_wp, next_heads, weights, cfg, danger)
     return z_next, next_wp, reward, terms
 
@@ -150,14 +200,14 @@ def imagine(model: ImaginationModel, actor: Actor, z0: torch.Tensor, waypoint0: 
     """Roll H steps from encoded start states z0 (N, q) with robot-frame waypoints (N, 2).
     `differentiable` keeps the graph from the actor's reparameterised actions to every reward."""
     with torch.set_grad_enabled(differentiable):
-        z, wp = z0, waypoint0
+        z, wp, swept = z0, waypoint0, start_map(model, z0, cfg)
         zs, goals, pres, rewards, conts = [z], [goal_features(wp, cfg.goal_feature_range)], [], [], []
         entropies: list[torch.Tensor] = []
         terms: dict[str, list[torch.Tensor]] = {}
         for _ in range(cfg.horizon):
             pre, entropy = actor.rsample(z, goals[-1], generator)
             z_next, next_wp, reward, step_terms = imagined_step(model, z, wp, torch.tanh(pre), weights, cfg,
-                                                                generator)
+                                                                generator, swept)
             for k, v in step_terms.items():
                 terms.setdefault(k, []).append(v)
             pres.append(pre)
@@ -185,13 +235,13 @@ def held_command_returns(model: ImaginationModel, actor: Actor, z0: torch.Tensor
     `continuation_discount`. -> (N,). Used to plan at execution and by the diagnostics.
     `breakdown`, a dict, receives the same discounted sum split by term (N,) each: "goal",
     "align", "obstacle" (eq. (2)'s weighted terms), "failure" (the penalty) and "critic"."""
-    z, wp = z0, waypoint0
+    z, wp, swept = z0, waypoint0, start_map(model, z0, cfg)
     total, alive = torch.zeros(len(z0)), torch.ones(len(z0))
     for t in range(cfg.horizon):
         goal = goal_features(wp, cfg.goal_feature_range)
         held = (holds > t)[:, None]
         action = commands if bool(held.all()) else torch.where(held, commands, actor.mode(z, goal))
-        z_next, next_wp, reward, terms = imagined_step(model, z, wp, action, weights, cfg, None)
+        z_next, next_wp, reward, terms = imagined_step(model, z, wp, action, weights, cfg, None, swept)
         total += alive * cfg.gamma ** t * reward
         if breakdown is not None:
             for name, part in weighted_parts(terms, weights, cfg).items():

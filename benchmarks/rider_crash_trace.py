@@ -1,0 +1,55 @@
+"""The last frames before a RIDER checkpoint hits something: what it commanded, and what its heads
+read of that command and of the space ahead against the simulator's truth.
+
+docs/rider.md ("Measured: the refits of 17 Dec, late morning") quotes these traces. It drives the
+checkpoint on the section's route at the training rates (`stop_diagnosis.drive`, seed 0) and
+prints, for each of the last `--frames` frames: speed, command (v, omega), the time to collision
+along that command's arc (true, and the TTC head's), the nearest front-sector clearance (true
+wedge label, and the clearance head's) and r_obs (true, and the obstacle head's).
+
+Run: .venv/bin/python benchmarks/rider_crash_trace.py [--checkpoint methods/checkpoints/rider.pt]
+         [--section train] [--seconds 200] [--frames 12]
+"""
+
+from __future__ import annotations
+
+import argparse
+
+import torch
+
+from rider_bench.methods.rider.behavior import scale_action
+from rider_bench.methods.rider.diagnostics import episode_latents
+from rider_bench.methods.rider.heads import FRONT_SECTORS
+from rider_bench.methods.rider.stop_diagnosis import drive
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--checkpoint", default="methods/checkpoints/rider.pt")
+    parser.add_argument("--world", default="urban")
+    parser.add_argument("--section", default="train", choices=["train", "eval"])
+    parser.add_argument("--seconds", type=float, default=200.0)
+    parser.add_argument("--frames", type=int, default=12)
+    args = parser.parse_args()
+    torch.set_num_threads(1)
+    planner, rec = drive(args.world, args.seconds, args.checkpoint, False, args.section)
+    cfg, nets = planner.cfg, planner.nets
+    print(f"{rec.reason} after {rec.progress:.1f} m of route progress, {rec.length} frames")
+    z = episode_latents(nets, rec)
+    action = torch.as_tensor(rec.arrays["action"])
+    with torch.no_grad():
+        ttc = nets.model.time_to_collision(z, action) * cfg.ttc_cap
+        heads = nets.model.state_heads(z)
+    front_pred = heads.clearance[:, FRONT_SECTORS].amin(-1) * cfg.clearance_cap
+    front_true = torch.as_tensor(rec.arrays["clearance"])[:, FRONT_SECTORS].amin(-1)
+    for t in range(max(0, rec.length - args.frames), rec.length):
+        v, w = scale_action(action[t], cfg.max_speed, cfg.max_omega, cfg.reverse_fraction).tolist()
+        print(f"t-{rec.length - 1 - t:<2d} speed {rec.arrays['speed'][t]:.2f} m/s, command {v:.2f} m/s "
+              f"{w:+.2f} rad/s | TTC true {rec.arrays['ttc'][t] * cfg.ttc_cap:.2f} s, "
+              f"head {float(ttc[t]):.2f} | "
+              f"front clearance true {float(front_true[t]):.2f} m, head {float(front_pred[t]):.2f} | "
+              f"r_obs true {rec.arrays['obstacle'][t]:.2f}, head {float(heads.obstacle[t]):.2f}")
+
+
+if __name__ == "__main__":
+    main()

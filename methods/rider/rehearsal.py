@@ -148,10 +148,12 @@ def swept_contact(free: torch.Tensor, travel: torch.Tensor, cfg: RiderConfig) ->
 
 
 def start_map(model: ImaginationModel, z0: torch.Tensor, cfg: RiderConfig) -> SweptClearance | None:
-    """The swept-clearance map of a rehearsal starting at z0, or None when `swept_contact_margin` is 0."""
+    """The swept-clearance map of a rehearsal starting at z0, or None when `swept_contact_margin` is 0
+    (or the model has no clearance head, as toy models in tests)."""
     if cfg.swept_contact_margin <= 0:
         return None
-    return SweptClearance(model.reward_heads(z0, with_clearance=True).clearance, cfg)
+    clearance = model.reward_heads(z0, with_clearance=True).clearance
+    return SweptClearance(clearance, cfg) if clearance.numel() else None
 
 
 def imagined_step(model: ImaginationModel, z: torch.Tensor, waypoint: torch.Tensor, action: torch.Tensor,

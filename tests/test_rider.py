@@ -594,3 +594,28 @@ def test_collision_foresight_reads_the_arc_danger_beside_the_continuation_head_a
         last.bias.fill_(-20.0)
     on = collision_foresight(nets, crashes)
     assert on["share_rehearsal_p_fail_over_half_from_4_to_6_before"] == 1.0
+
+
+def test_quick_training_runs_with_the_measured_switches_on_and_the_checkpoint_keeps_them(tmp_path,
+                                                                                     monkeypatch):
+    """The three rehearsal switches (off in the shipped checkpoint) through the whole trainer: the
+    mirror term's second encoder pass, rehearsals without the continuation head, the swept map."""
+    import functools
+
+    from rider_bench.methods.rider import trainer
+    from rider_bench.methods.rider.checkpoint import load_checkpoint
+    from rider_bench.methods.rider.planner import RiderPlanner
+    from rider_bench.sim.episode import run_trial
+    from rider_bench.trial import EpisodeConfig
+    from rider_bench.worlds.testing import flat_world
+
+    switches = {"actor_mirror_weight": 1.0, "continuation_head_in_rehearsal": False,
+                "swept_contact_margin": 0.5}
+    monkeypatch.setattr(trainer, "RiderConfig", functools.partial(RiderConfig, **switches))
+    ckpt = trainer.train(world=flat_world(route_length=20.0), budget="quick", out=tmp_path / "r.pt",
+                         progress=False)
+    cfg = load_checkpoint(ckpt).cfg
+    assert {k: getattr(cfg, k) for k in switches} == switches
+    result = run_trial(flat_world(route_length=6.0), RiderPlanner(checkpoint=ckpt),
+                       EpisodeConfig(max_time=3.0), seed=0)
+    assert result.reason not in ("planner_error", "planner_timeout"), result.error

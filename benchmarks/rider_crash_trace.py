@@ -1,11 +1,13 @@
 """The last frames before a RIDER checkpoint hits something: what it commanded, and what its heads
 read of that command and of the space ahead against the simulator's truth.
 
-docs/rider.md ("Measured: the refits of 17 Dec, late morning") quotes these traces. It drives the
-checkpoint on the section's route at the training rates (`stop_diagnosis.drive`, seed 0) and
-prints, for each of the last `--frames` frames: speed, command (v, omega), the time to collision
-along that command's arc (true, and the TTC head's), the nearest front-sector clearance (true
-wedge label, and the clearance head's) and r_obs (true, and the obstacle head's).
+docs/rider.md ("Measured: eighteen refits") quotes these traces. It drives the checkpoint on the
+section's route at the training rates (`stop_diagnosis.drive`, seed 0) and prints, for each of
+the last `--frames` frames: speed, command (v, omega), the time to collision along that command's
+arc (true, and the TTC head's), the nearest front-sector clearance (true wedge label, and the
+clearance head's) and r_obs (true, and the obstacle head's); then the model's imagined 2-s
+return of the command taken and of braking / swerving held from there (`diagnostics.COMMANDS`,
+scored as `collision_foresight` scores them).
 
 Run: .venv/bin/python benchmarks/rider_crash_trace.py [--checkpoint methods/checkpoints/rider.pt]
          [--section train] [--seconds 200] [--frames 12]
@@ -18,9 +20,10 @@ import argparse
 import torch
 
 from rider_bench.methods.rider.behavior import scale_action
-from rider_bench.methods.rider.diagnostics import episode_latents
+from rider_bench.methods.rider.diagnostics import COMMANDS, episode_latents, imagined_return
 from rider_bench.methods.rider.heads import FRONT_SECTORS
 from rider_bench.methods.rider.stop_diagnosis import drive
+from rider_bench.rewards import FINAL_WEIGHTS
 
 
 def main() -> None:
@@ -49,6 +52,14 @@ def main() -> None:
               f"head {float(ttc[t]):.2f} | "
               f"front clearance true {float(front_true[t]):.2f} m, head {float(front_pred[t]):.2f} | "
               f"r_obs true {rec.arrays['obstacle'][t]:.2f}, head {float(heads.obstacle[t]):.2f}")
+    waypoint = torch.as_tensor(rec.arrays["waypoint"]).float()
+    for t in range(max(0, rec.length - args.frames), rec.length):
+        scores = []
+        for name, command in COMMANDS.items():
+            held = action[t:t + 1] if command is None else torch.tensor([command])
+            value = imagined_return(nets, z[t:t + 1], waypoint[t:t + 1], held, FINAL_WEIGHTS)
+            scores.append(f"{name} {value:+.1f}")
+        print(f"t-{rec.length - 1 - t:<2d} imagined 2-s return held: {', '.join(scores)}")
 
 
 if __name__ == "__main__":

@@ -2,9 +2,9 @@
 band weighted alike, and show how it reads each band before and after.
 
 docs/rider.md ("Measured: eighteen refits", the TTC head) quotes these figures. With plain MSE
-the head regresses to the 3-s cap, which 87 % of the probe commands read: on the run's own
-replay, probes whose true TTC is under 0.25 s read 0.77 s, 0.5-1 s read 1.6 s. Here each band
-(< 0.5, 0.5-1, 1-2, 2-3 s, the cap) carries the same total weight in the loss. It needs the
+the head regresses to the 3-s cap, which most commands read (88 % of the held-out ones): on
+the shipped run's replay, commands whose true TTC is under 0.25 s read 0.88 s, 0.5-1 s 1.54 s.
+Each band (< 0.5, 0.5-1, 1-2, 2-3 s, the cap) carries the same total weight in the loss. It needs the
 episodes of the run that wrote the checkpoint (`results/scratch/rider_ad_episodes/`, not in git):
 300 episodes to fit, 60 others to measure on.
 
@@ -73,6 +73,8 @@ def main() -> None:
     order = np.random.default_rng(0).permutation(len(paths))
     z, command, ttc = pairs(nets, [paths[i] for i in order[:300]])
     held_out = pairs(nets, [paths[i] for i in order[300:360]])
+    at_cap = float((held_out[2] > 0.997).float().mean())
+    print(f"held out: {len(held_out[2])} commands, {at_cap:.1%} at the cap")
     report(nets, *held_out, "before")
     edges = torch.tensor([0.5, 1.0, 2.0, 2.99]) / nets.cfg.ttc_cap
     band = torch.bucketize(ttc, edges)

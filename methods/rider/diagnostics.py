@@ -235,7 +235,7 @@ def collision_foresight(nets: RiderNetworks, crashes: list[EpisodeRecord],
             value = {}
             for name, command in COMMANDS.items():
                 a = action[t:t + 1] if command is None else torch.tensor([command])
-                value[name] = _imagined_return(nets, z[t:t + 1], wp, a, weights)
+                value[name] = imagined_return(nets, z[t:t + 1], wp, a, weights)
                 returns[name].append(value[name])
             safest_other = max(value["brake"], value["swerve_left"], value["swerve_right"])
             ranked_safer.append(safest_other > value["drive_on"])
@@ -260,7 +260,7 @@ def collision_foresight(nets: RiderNetworks, crashes: list[EpisodeRecord],
                                                     for k, v in returns.items()}}
 
 
-def _imagined_return(nets: RiderNetworks, z: torch.Tensor, wp: torch.Tensor, action: torch.Tensor,
+def imagined_return(nets: RiderNetworks, z: torch.Tensor, wp: torch.Tensor, action: torch.Tensor,
                      weights: tuple[float, float, float]) -> float:
     """Discounted H-step return of holding `action` from one frame, with the continuation as the
     discount (as in rehearsals: a predicted contact ends the return after its penalty)."""

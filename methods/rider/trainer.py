@@ -142,10 +142,9 @@ class Learner:
             losses["actor_mean_penalty"] = cfg.actor_mean_penalty * pre_mean.pow(2).mean()
             losses["actor"] = losses["actor"] + losses["actor_mean_penalty"]
             if cfg.actor_mirror_weight > 0:
-                waypoint = batch.waypoint.reshape(-1, 2)
-                losses["actor_mirror"] = mirror_asymmetry(
-                    nets.actor, z0, goal_features(waypoint, cfg.goal_feature_range), z0_mirror,
-                    goal_features(waypoint * MIRROR_PLANE, cfg.goal_feature_range))
+                mirrored = goal_features(batch.waypoint.reshape(-1, 2) * MIRROR_PLANE, cfg.goal_feature_range)
+                losses["actor_mirror"] = mirror_asymmetry(nets.actor, z0, rollout.goal[0], z0_mirror,
+                                                          mirrored)
                 losses["actor"] = losses["actor"] + cfg.actor_mirror_weight * losses["actor_mirror"]
             self.opt_actor.zero_grad()
             losses["actor"].backward()

@@ -28,6 +28,7 @@ from _rider_run import checkpoint_and_episodes  # noqa: E402
 from rider_bench.methods.rider.checkpoint import save_checkpoint  # noqa: E402
 from rider_bench.methods.rider.collection import load_episode  # noqa: E402
 from rider_bench.methods.rider.diagnostics import episode_latents  # noqa: E402
+from rider_bench.methods.rider.losses import TTC_BAND_EDGES  # noqa: E402
 
 BANDS = [(0.0, 0.25), (0.25, 0.5), (0.5, 1.0), (1.0, 2.0), (2.0, 2.99), (2.99, 3.01)]  # seconds
 
@@ -76,7 +77,7 @@ def main() -> None:
     at_cap = float((held_out[2] > 0.997).float().mean())
     print(f"held out: {len(held_out[2])} commands, {at_cap:.1%} at the cap")
     report(nets, *held_out, "before")
-    edges = torch.tensor([0.5, 1.0, 2.0, 2.99]) / nets.cfg.ttc_cap
+    edges = torch.tensor(TTC_BAND_EDGES) / nets.cfg.ttc_cap
     band = torch.bucketize(ttc, edges)
     weight = 1.0 / torch.bincount(band, minlength=len(edges) + 1).float()[band]
     weight = weight / weight.mean()

@@ -372,15 +372,19 @@ def train(
                                        "this checkpoint (minutes, episodes and replay carry on; rider)."),
     reset_actor: bool = typer.Option(False, "--reset-actor", help="With --resume: start the actor "
                                      "afresh, keeping the world model and critic."),
+    setting: list[str] = typer.Option([], "--set", metavar="NAME=VALUE", help="Change one of the "
+                                      "trainer's settings for this run (rider: a RiderConfig field, "
+                                      "e.g. --set ttc_band_balanced=true); repeatable."),
 ) -> None:
     """Train a learning method and write its checkpoint."""
-    from rider_bench.training import chosen_budget, find_trainer, resume_settings
+    from rider_bench.training import chosen_budget, config_settings, find_trainer, resume_settings
 
     trainer = find_trainer(method)
     chosen = chosen_budget(method, trainer, budget)
     if out is not None and not out.parent.is_dir():
         raise UserError(f"--out directory {out.parent} does not exist")
-    extra = resume_settings(method, trainer, resume, reset_actor)
+    extra = {**resume_settings(method, trainer, resume, reset_actor),
+             **config_settings(method, trainer, setting)}
     path = trainer.train(world=world, section=section.value, budget=chosen, out=out, seed=seed,
                          progress=progress, **extra)
     typer.echo(f"wrote {path}")

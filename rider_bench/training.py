@@ -3,7 +3,8 @@
 A trainer is any object with `budgets` (the names `--budget` accepts), `default_budget` and
 `train(world, section, budget, out, seed, progress) -> Path` (the checkpoint written); one that
 can continue an interrupted run also has `resumable = True` and takes `resume` (a checkpoint) and
-`reset_actor` keywords. It is
+`reset_actor` keywords; one whose settings can be changed per run has `configurable = True` and
+takes `settings` ({name: value}, from `--set NAME=VALUE`). It is
 found through the entry-point group `rider_bench.trainers` (the built-ins are registered the
 same way, in this project's pyproject.toml), so a plugin that ships a planner can ship its
 trainer too. :class:`Trainer` is a ready-made one.
@@ -11,6 +12,7 @@ trainer too. :class:`Trainer` is a ready-made one.
 
 from __future__ import annotations
 
+import json
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -41,15 +43,16 @@ class Trainer:
     run: TrainFunction
     default_budget: str = "full"
     resumable: bool = False  # run() takes resume= and reset_actor= (rider's trainer)
+    configurable: bool = False  # run() takes settings= (rider's trainer: RiderConfig fields)
 
     def __post_init__(self) -> None:
         if self.default_budget not in self.budgets:
             raise ValueError(f"default budget {self.default_budget!r} is not one of {self.budgets}")
 
     def train(self, world: str, section: str, budget: str, out: Path | None, seed: int,
-              progress: bool, **resume) -> Path:
+              progress: bool, **extra) -> Path:
         return self.run(world=world, section=section, budget=budget, out=out, seed=seed, progress=progress,
-                        **resume)
+                        **extra)
 
 
 def trainer_names() -> list[str]:
@@ -92,3 +95,23 @@ def resume_settings(name: str, trainer: TrainerProtocol, resume: Path | None, re
     if not resume.is_file():
         raise UserError(f"--resume checkpoint {resume} not found")
     return {"resume": resume, "reset_actor": reset_actor}
+
+
+def config_settings(name: str, trainer: TrainerProtocol, pairs: list[str]) -> dict:
+    """`--set NAME=VALUE` pairs as the `settings` keyword, checked: only a configurable trainer
+    takes them, and each needs a name and a value. A value is read as JSON (true, 0.5, "text"),
+    else kept as text; the trainer checks names and types against its own settings."""
+    if not pairs:
+        return {}
+    if not getattr(trainer, "configurable", False):
+        raise UserError(f"method '{name}' takes no --set settings")
+    settings = {}
+    for pair in pairs:
+        key, sep, value = pair.partition("=")
+        if not sep or not key.strip():
+            raise UserError(f"--set {pair!r}: expected NAME=VALUE")
+        try:
+            settings[key.strip()] = json.loads(value)
+        except json.JSONDecodeError:
+            settings[key.strip()] = value
+    return {"settings": settings}

@@ -8,11 +8,17 @@ import numpy as np
 import pytest
 import torch
 
+from rider_bench.errors import UserError
 from rider_bench.methods.rider.behavior import Actor, Critic, normalise_action, scale_action
 from rider_bench.methods.rider.config import CHECKPOINT_FORMAT, RiderConfig
 from rider_bench.methods.rider.features import encoder_inputs
 from rider_bench.methods.rider.heads import HeadOutputs
-from rider_bench.methods.rider.losses import SequenceBatch, kl_warmup_scale, world_model_losses
+from rider_bench.methods.rider.losses import (
+    SequenceBatch,
+    band_balanced_mse,
+    kl_warmup_scale,
+    world_model_losses,
+)
 from rider_bench.methods.rider.rehearsal import (
     ReturnScale,
     actor_critic_losses,
@@ -596,12 +602,10 @@ def test_collision_foresight_reads_the_arc_danger_beside_the_continuation_head_a
     assert on["share_rehearsal_p_fail_over_half_from_4_to_6_before"] == 1.0
 
 
-def test_quick_training_runs_with_the_measured_switches_on_and_the_checkpoint_keeps_them(tmp_path,
-                                                                                     monkeypatch):
-    """The three rehearsal switches (off in the shipped checkpoint) through the whole trainer: the
-    mirror term's second encoder pass, rehearsals without the continuation head, the swept map."""
-    import functools
-
+def test_quick_training_runs_with_the_measured_switches_on_and_the_checkpoint_keeps_them(tmp_path):
+    """The rehearsal switches and the band-balanced TTC loss (off in the shipped checkpoint),
+    given as `--set` settings, through the whole trainer: the mirror term's second encoder pass,
+    rehearsals without the continuation head, the swept map, the pooled TTC bands."""
     from rider_bench.methods.rider import trainer
     from rider_bench.methods.rider.checkpoint import load_checkpoint
     from rider_bench.methods.rider.planner import RiderPlanner
@@ -610,12 +614,32 @@ def test_quick_training_runs_with_the_measured_switches_on_and_the_checkpoint_ke
     from rider_bench.worlds.testing import flat_world
 
     switches = {"actor_mirror_weight": 1.0, "continuation_head_in_rehearsal": False,
-                "swept_contact_margin": 0.5}
-    monkeypatch.setattr(trainer, "RiderConfig", functools.partial(RiderConfig, **switches))
+                "swept_contact_margin": 0.5, "ttc_band_balanced": True}
     ckpt = trainer.train(world=flat_world(route_length=20.0), budget="quick", out=tmp_path / "r.pt",
-                         progress=False)
+                         progress=False, settings=switches)
     cfg = load_checkpoint(ckpt).cfg
     assert {k: getattr(cfg, k) for k in switches} == switches
+    with pytest.raises(UserError, match="keeps its own value"):  # a resumed run keeps what it was saved with
+        trainer.train(world=flat_world(route_length=20.0), budget="quick", out=tmp_path / "r2.pt",
+                      progress=False, resume=ckpt, settings={"swept_contact_margin": 1.0})
     result = run_trial(flat_world(route_length=6.0), RiderPlanner(checkpoint=ckpt),
                        EpisodeConfig(max_time=3.0), seed=0)
     assert result.reason not in ("planner_error", "planner_timeout"), result.error
+
+
+def test_band_balanced_ttc_loss_weighs_each_band_alike():
+    """One command 0.2 s from contact among 99 at the cap: plain MSE all but ignores its error,
+    the band-balanced loss is the mean of the two bands' errors."""
+    target = torch.tensor([0.2] + [3.0] * 99)
+    error = torch.tensor([0.6] + [0.1] * 99)
+    assert float(band_balanced_mse(error, target)) == pytest.approx((0.36 + 0.01) / 2)
+    assert float(error.pow(2).mean()) == pytest.approx((0.36 + 99 * 0.01) / 100)
+
+
+def test_rider_settings_are_checked_by_name_and_type():
+    cfg = RiderConfig().with_settings({"ttc_band_balanced": True, "kl_weight": 1, "horizon": 10})
+    assert cfg.ttc_band_balanced is True and cfg.kl_weight == 1.0 and cfg.horizon == 10
+    for bad, fragment in [({"horizon": 2.5}, "takes a int"), ({"horizon": True}, "takes a int"),
+                          ({"kl_wieght": 0.1}, "did you mean 'kl_weight'")]:
+        with pytest.raises(UserError, match=fragment):
+            RiderConfig().with_settings(bad)

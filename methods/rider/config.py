@@ -10,7 +10,9 @@ from __future__ import annotations
 
 from dataclasses import asdict, dataclass, fields
 
+from rider_bench.errors import UserError
 from rider_bench.sim.route import RouteTracker
+from rider_bench.suggest import unknown
 
 CHECKPOINT_FORMAT = 2  # bump when the saved layout or the network shapes change incompatibly
 
@@ -21,7 +23,7 @@ ACTOR_GRADIENTS = ("dynamics", "reinforce")
 ADDED_FIELDS = {"grid_coordinates": False, "grid_sector_distances": False, "grid_local_clearance": False,
                 "clearance_contact_margin": 0.0, "arc_danger_time": 0.0,
                 "continuation_head_in_rehearsal": True, "actor_mirror_weight": 0.0,
-                "swept_contact_margin": 0.0}
+                "swept_contact_margin": 0.0, "ttc_band_balanced": False}
 # Older still: before `dynamics_residual` D_v predicted z' itself.
 LEGACY_FIELDS = {"dynamics_residual": False, **ADDED_FIELDS}
 # Fields that fix the networks' shapes or what their outputs mean: a checkpoint keeps its own.
@@ -92,6 +94,11 @@ class RiderConfig:
     # only the commands the collection policies chose, and a TTC head fitted on those alone,
     # asked about 29 other arcs, scored R^2 -2.2 (docs/rider.md, "three tries at its foresight").
     ttc_probes: int = 4
+    # The TTC loss as the mean over true-TTC bands of each band's squared error (losses.
+    # band_balanced_mse) instead of plain MSE. Why: with 88 % of commands at the 3-s cap the head
+    # regressed to it (true < 0.25 s read 0.88 s); refitted band-balanced on the arc-danger run's
+    # frozen latents it read 0.33 s there, 2.82 s at the cap (benchmarks/rider_ttc_refit.py).
+    ttc_band_balanced: bool = False
     d_min_body: float = 1.5  # metres from the body's footprint: r_obs counts obstacles nearer than this
     # (the paper's d_min is not given; rider_bench.rewards.D_MIN = 2 m from the centre is 1.25 m from
     # the bumper but 0.6 m from a side)
@@ -194,6 +201,25 @@ class RiderConfig:
         """This checkpoint's network shapes with `current`'s training settings: a resumed run
         continues with the code's losses and rates (one resumes after a fix), on the same networks."""
         return RiderConfig(**{**current.to_dict(), **{k: getattr(self, k) for k in SHAPE_FIELDS}})
+
+    def with_settings(self, settings: dict) -> RiderConfig:
+        """This config with `settings` ({field: value}, `rider-bench train rider --set`) in place;
+        an unknown field or a value of the wrong type is a one-line UserError."""
+        defaults = self.to_dict()
+        for key, value in settings.items():
+            if key not in defaults:
+                raise UserError(unknown("RIDER setting", key, sorted(defaults)))
+            kind = type(defaults[key])
+            fits = isinstance(value, kind) and (kind is bool or not isinstance(value, bool))
+            if kind is float and isinstance(value, int) and not isinstance(value, bool):
+                value, fits = float(value), True
+            if not fits:
+                raise UserError(f"RIDER setting {key} takes a {kind.__name__}, got {value!r}")
+            defaults[key] = value
+        try:
+            return RiderConfig(**defaults)
+        except ValueError as exc:
+            raise UserError(f"RIDER settings: {exc}") from None
 
     def to_dict(self) -> dict:
         return asdict(self)

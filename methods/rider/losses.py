@@ -47,6 +47,20 @@ class SequenceBatch:
         return tuple(self.action.shape[:2])  # type: ignore[return-value]
 
 
+# Time-to-collision bands (seconds; the last holds the cap) that `ttc_band_balanced` weighs alike.
+TTC_BAND_EDGES = (0.5, 1.0, 2.0, 2.99)
+
+
+def band_balanced_mse(error: torch.Tensor, target_seconds: torch.Tensor) -> torch.Tensor:
+    """The mean over TTC bands (`TTC_BAND_EDGES`) of each band's mean squared error: every band
+    present carries the same weight, however many commands fall in it. Why: most commands read
+    the cap (88 % on the arc-danger run's replay), and plain MSE taught the head to read it almost
+    everywhere (true < 0.25 s read 0.88 s; docs/rider.md, "The TTC head regresses to its cap")."""
+    band = torch.bucketize(target_seconds, torch.tensor(TTC_BAND_EDGES, dtype=target_seconds.dtype))
+    weight = 1.0 / torch.bincount(band, minlength=len(TTC_BAND_EDGES) + 1).float()[band]
+    return (weight * error.pow(2)).sum() / weight.sum()
+
+
 def kl_warmup_scale(update: int, cfg: RiderConfig) -> float:
     """Linear warm-up of the KL weight: the heads first put information into z, then the KL
     shapes it (a full KL weight from step 0 collapses z toward the untrained prior)."""
@@ -69,10 +83,19 @@ def _head_losses(model: WorldModel, z: torch.Tensor, batch: SequenceBatch, sl: s
     motion = ((motion_pred - batch.motion[:, sl]).pow(2).sum(-1) * mask).sum() / denom
     ttc_error = model.heads.time_to_collision(z, batch.action[:, sl]) - batch.ttc[:, sl]
     ttc = (ttc_error.pow(2) * mask).sum() / denom
-    if batch.probe_action is not None and batch.probe_action.shape[2] > 0:
+    has_probes = batch.probe_action is not None and batch.probe_action.shape[2] > 0
+    if has_probes:
         probes = batch.probe_action[:, sl]
         z_k = z.unsqueeze(2).expand(-1, -1, probes.shape[2], -1)
-        ttc = ttc + F.mse_loss(model.heads.time_to_collision(z_k, probes), batch.probe_ttc[:, sl])
+        probe_error = model.heads.time_to_collision(z_k, probes) - batch.probe_ttc[:, sl]
+        ttc = ttc + probe_error.pow(2).mean()
+    if cfg.ttc_band_balanced:  # the taken and the probe commands pooled, each band weighted alike
+        valid = mask > 0
+        errors, targets = [ttc_error[valid]], [batch.ttc[:, sl][valid]]
+        if has_probes:
+            errors.append(probe_error.reshape(-1))
+            targets.append(batch.probe_ttc[:, sl].reshape(-1))
+        ttc = band_balanced_mse(torch.cat(errors), torch.cat(targets) * cfg.ttc_cap)
     return {
         "motion": motion,
         "clearance": F.mse_loss(out.clearance, clear_target) * 8.0,

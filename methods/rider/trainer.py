@@ -198,7 +198,7 @@ def episode_folder(out: Path) -> Path:
 
 def train(world: str | World = "urban", section: str = "train", budget: str = "full", out: Path | None = None,
           seed: int = 0, progress: bool = True, resume: Path | None = None,
-          reset_actor: bool = False) -> Path:
+          reset_actor: bool = False, settings: dict | None = None) -> Path:
     """Train RIDER; returns the checkpoint path. `budget`: "quick" (tests) or "full" (shipped).
 
     `reset_actor` (with `resume`): start the actor afresh, keeping the world model and critic
@@ -206,16 +206,25 @@ def train(world: str | World = "urban", section: str = "train", budget: str = "f
 
     `resume`: continue from a checkpoint of an interrupted run (networks, minutes and episodes
     already spent, log appended; with background collection the replay is reloaded from the
-    run's episode folder)."""
+    run's episode folder).
+
+    `settings` ({RiderConfig field: value}): this run's changes to the defaults. A resumed run
+    keeps its checkpoint's network shapes and the fields it was saved with; a setting that would
+    change one of them is refused."""
     torch.set_num_threads(1)
     plan = get_budget(budget)
     out, log_path = _default_paths(plan, out, resume)
-    cfg = RiderConfig()
+    settings = settings or {}
+    cfg = RiderConfig().with_settings(settings)
     rng = np.random.default_rng(seed + (1 if resume else 0))
     gen = torch.Generator().manual_seed(seed + (1 if resume else 0))
     nets = load_checkpoint(resume) if resume else RiderNetworks.create(cfg, seed)
     if resume:  # the checkpoint's shapes, the code's settings (RiderConfig.with_training_settings_of)
         nets.cfg = nets.cfg.with_training_settings_of(cfg)
+        kept = [k for k, v in settings.items() if getattr(nets.cfg, k) != v]
+        if kept:
+            raise UserError(f"--set {kept[0]}: the resumed checkpoint keeps its own value "
+                            f"({getattr(nets.cfg, kept[0])!r})")
     cfg = nets.cfg
     if resume and reset_actor:
         nets.actor = RiderNetworks.create(cfg, seed + 1).actor

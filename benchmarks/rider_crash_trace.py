@@ -6,8 +6,8 @@ section's route at the training rates (`stop_diagnosis.drive`, seed 0) and print
 the last `--frames` frames: speed, command (v, omega), the time to collision along that command's
 arc (true, and the TTC head's), the nearest front-sector clearance (true wedge label, and the
 clearance head's) and r_obs (true, and the obstacle head's); then the model's imagined 2-s
-return of the command taken and of braking / swerving held from there (`diagnostics.COMMANDS`,
-scored as `collision_foresight` scores them).
+return of the command taken and of braking / swerving held from there (`diagnostics.command_returns`,
+as `collision_foresight` scores them).
 
 Run: .venv/bin/python benchmarks/rider_crash_trace.py [--checkpoint methods/checkpoints/rider.pt]
          [--section train] [--seconds 200] [--frames 12]
@@ -20,7 +20,7 @@ import argparse
 import torch
 
 from rider_bench.methods.rider.behavior import scale_action
-from rider_bench.methods.rider.diagnostics import COMMANDS, episode_latents, imagined_return
+from rider_bench.methods.rider.diagnostics import command_returns, episode_latents
 from rider_bench.methods.rider.heads import FRONT_SECTORS
 from rider_bench.methods.rider.stop_diagnosis import drive
 from rider_bench.rewards import FINAL_WEIGHTS
@@ -54,12 +54,9 @@ def main() -> None:
               f"r_obs true {rec.arrays['obstacle'][t]:.2f}, head {float(heads.obstacle[t]):.2f}")
     waypoint = torch.as_tensor(rec.arrays["waypoint"]).float()
     for t in range(max(0, rec.length - args.frames), rec.length):
-        scores = []
-        for name, command in COMMANDS.items():
-            held = action[t:t + 1] if command is None else torch.tensor([command])
-            value = imagined_return(nets, z[t:t + 1], waypoint[t:t + 1], held, FINAL_WEIGHTS)
-            scores.append(f"{name} {value:+.1f}")
-        print(f"t-{rec.length - 1 - t:<2d} imagined 2-s return held: {', '.join(scores)}")
+        value = command_returns(nets, z[t:t + 1], waypoint[t:t + 1], action[t:t + 1], FINAL_WEIGHTS)
+        scores = ", ".join(f"{name} {v:+.1f}" for name, v in value.items())
+        print(f"t-{rec.length - 1 - t:<2d} imagined 2-s return held: {scores}")
 
 
 if __name__ == "__main__":

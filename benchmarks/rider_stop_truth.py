@@ -13,8 +13,6 @@ Run: .venv/bin/python benchmarks/rider_stop_truth.py --db results/scratch/s12/ev
 from __future__ import annotations
 
 import argparse
-import json
-import sqlite3
 import sys
 from pathlib import Path
 
@@ -25,6 +23,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from rider_bench.sim.danger import time_to_collision, wedge_clearance  # noqa: E402
 from rider_bench.sim.obstacles import ObstacleSet  # noqa: E402
 from rider_bench.sim.terrain import TerrainGrid  # noqa: E402
+from rider_bench.store import Store, parse_path  # noqa: E402
 from rider_bench.worlds.generate import load_world  # noqa: E402
 
 COMMANDS = [(v, w) for v in (0.75, 1.5, 3.0) for w in (0.0, 0.5, -0.5)]  # m/s, rad/s (left positive)
@@ -48,17 +47,17 @@ def main() -> None:
         parser.error(f"no store at {args.db}")
     world = load_world(args.world, "eval")
     obstacles = ObstacleSet(world.obstacles, TerrainGrid(world))
-    rows = sqlite3.connect(args.db).execute(
-        "SELECT trial_index, reason, distance, path FROM trials WHERE world = ? AND planner = ? "
-        "AND section = 'eval' ORDER BY trial_index", (args.world, args.planner)).fetchall()
-    if not rows:
+    with Store(args.db) as store:
+        trials = store.trials(world=args.world, section="eval", planners=[args.planner])
+    if trials.empty:
         parser.error(f"no eval trials of {args.planner} on {args.world} in {args.db}")
-    for trial, reason, distance, path in rows:
-        x, y, yaw = end_pose(np.asarray(json.loads(path), dtype=float))
+    for trial in trials.itertuples():
+        x, y, yaw = end_pose(parse_path(trial.path))
         clearance = wedge_clearance(obstacles, x, y, yaw)
         ttc = {f"{v}/{w:+}": round(time_to_collision(obstacles, x, y, yaw, v, w, 3.0), 2)
                for v, w in COMMANDS}
-        print(f"trial {trial}: {reason} after {distance:.1f} m at ({x:.2f}, {y:.2f}), heading {yaw:.2f} rad")
+        print(f"trial {trial.trial_index}: {trial.reason} after {trial.distance:.1f} m at "
+              f"({x:.2f}, {y:.2f}), heading {yaw:.2f} rad")
         print("  true clearance by sector (forward, then counter-clockwise), m:",
               np.round(clearance, 2).tolist())
         print(f"  true time to collision (s) of v m/s / omega rad/s: {ttc}")

@@ -628,12 +628,11 @@ def test_quick_training_runs_with_the_measured_switches_on_and_the_checkpoint_ke
 
 
 def test_band_balanced_ttc_loss_weighs_each_band_alike():
-    """One command 0.2 s from contact among 99 at the cap: plain MSE all but ignores its error,
-    the band-balanced loss is the mean of the two bands' errors."""
+    """One command 0.2 s from contact among 99 at the cap: the band-balanced loss is the mean of the
+    two bands' errors (plain MSE would give the one error a weight of 1 in 100)."""
     target = torch.tensor([0.2] + [3.0] * 99)
     error = torch.tensor([0.6] + [0.1] * 99)
     assert float(band_balanced_mse(error, target)) == pytest.approx((0.36 + 0.01) / 2)
-    assert float(error.pow(2).mean()) == pytest.approx((0.36 + 99 * 0.01) / 100)
 
 
 def test_rider_settings_are_checked_by_name_and_type():

@@ -210,10 +210,9 @@ class RiderConfig:
             if key not in defaults:
                 raise UserError(unknown("RIDER setting", key, sorted(defaults)))
             kind = type(defaults[key])
-            fits = isinstance(value, kind) and (kind is bool or not isinstance(value, bool))
-            if kind is float and isinstance(value, int) and not isinstance(value, bool):
-                value, fits = float(value), True
-            if not fits:
+            if kind is float and type(value) is int:  # JSON's 1 for 1.0
+                value = float(value)
+            if type(value) is not kind:  # exact: a bool is not taken for an int
                 raise UserError(f"RIDER setting {key} takes a {kind.__name__}, got {value!r}")
             defaults[key] = value
         try:

@@ -232,11 +232,9 @@ def collision_foresight(nets: RiderNetworks, crashes: list[EpisodeRecord],
             hits_rehearsal[k].append(float(1.0 - survival(heads, cfg, danger)[0]))
         for t in range(max(last - 6, 0), last):
             wp = torch.as_tensor(rec.arrays["waypoint"][t:t + 1])
-            value = {}
-            for name, command in COMMANDS.items():
-                a = action[t:t + 1] if command is None else torch.tensor([command])
-                value[name] = imagined_return(nets, z[t:t + 1], wp, a, weights)
-                returns[name].append(value[name])
+            value = command_returns(nets, z[t:t + 1], wp, action[t:t + 1], weights)
+            for name, v in value.items():
+                returns[name].append(v)
             safest_other = max(value["brake"], value["swerve_left"], value["swerve_right"])
             ranked_safer.append(safest_other > value["drive_on"])
     n = len(hits[4])
@@ -261,11 +259,19 @@ def collision_foresight(nets: RiderNetworks, crashes: list[EpisodeRecord],
 
 
 def imagined_return(nets: RiderNetworks, z: torch.Tensor, wp: torch.Tensor, action: torch.Tensor,
-                     weights: tuple[float, float, float]) -> float:
+                    weights: tuple[float, float, float]) -> float:
     """Discounted H-step return of holding `action` from one frame, with the continuation as the
     discount (as in rehearsals: a predicted contact ends the return after its penalty)."""
     holds = torch.full((1,), nets.cfg.horizon)
     return float(held_command_returns(nets.model, nets.actor, z, wp, action, holds, weights, nets.cfg)[0])
+
+
+def command_returns(nets: RiderNetworks, z: torch.Tensor, wp: torch.Tensor, taken: torch.Tensor,
+                    weights: tuple[float, float, float]) -> dict[str, float]:
+    """`imagined_return` of each of `COMMANDS` from one frame; "drive_on" is `taken` (1, 2), the
+    command the planner gave there."""
+    return {name: imagined_return(nets, z, wp, taken if command is None else torch.tensor([command]), weights)
+            for name, command in COMMANDS.items()}
 
 
 def log_by_thirds(log_csv: Path, minutes: float | None = None) -> list[dict]:

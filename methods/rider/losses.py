@@ -81,21 +81,20 @@ def _head_losses(model: WorldModel, z: torch.Tensor, batch: SequenceBatch, sl: s
     mask = batch.motion_mask[:, sl]
     denom = mask.sum().clamp_min(1.0)
     motion = ((motion_pred - batch.motion[:, sl]).pow(2).sum(-1) * mask).sum() / denom
-    ttc_error = model.heads.time_to_collision(z, batch.action[:, sl]) - batch.ttc[:, sl]
-    ttc = (ttc_error.pow(2) * mask).sum() / denom
-    has_probes = batch.probe_action is not None and batch.probe_action.shape[2] > 0
-    if has_probes:
+    valid = mask > 0
+    taken_error = (model.heads.time_to_collision(z, batch.action[:, sl]) - batch.ttc[:, sl])[valid]
+    taken_target = batch.ttc[:, sl][valid]
+    probe_error = probe_target = torch.zeros(0)
+    if batch.probe_action is not None and batch.probe_action.shape[2] > 0:
         probes = batch.probe_action[:, sl]
         z_k = z.unsqueeze(2).expand(-1, -1, probes.shape[2], -1)
-        probe_error = model.heads.time_to_collision(z_k, probes) - batch.probe_ttc[:, sl]
-        ttc = ttc + probe_error.pow(2).mean()
+        probe_target = batch.probe_ttc[:, sl].reshape(-1)
+        probe_error = model.heads.time_to_collision(z_k, probes).reshape(-1) - probe_target
     if cfg.ttc_band_balanced:  # the taken and the probe commands pooled, each band weighted alike
-        valid = mask > 0
-        errors, targets = [ttc_error[valid]], [batch.ttc[:, sl][valid]]
-        if has_probes:
-            errors.append(probe_error.reshape(-1))
-            targets.append(batch.probe_ttc[:, sl].reshape(-1))
-        ttc = band_balanced_mse(torch.cat(errors), torch.cat(targets) * cfg.ttc_cap)
+        ttc = band_balanced_mse(torch.cat([taken_error, probe_error]),
+                                torch.cat([taken_target, probe_target]) * cfg.ttc_cap)
+    else:  # the taken commands' mean squared error plus the probes'
+        ttc = taken_error.pow(2).sum() / denom + (probe_error.pow(2).mean() if probe_error.numel() else 0.0)
     return {
         "motion": motion,
         "clearance": F.mse_loss(out.clearance, clear_target) * 8.0,

@@ -104,6 +104,22 @@ def test_loss_dict_names_and_finite():
         assert name in losses and torch.isfinite(losses[name])
 
 
+def test_the_sweep_head_is_fitted_where_a_batch_has_its_labels_and_left_alone_where_it_has_none():
+    import dataclasses
+
+    cfg = dataclasses.replace(SMALL, sweep_head=True)
+    model = WorldModel(cfg)
+    batch = synthetic_batch(np.random.default_rng(1), 2, cfg.window)
+    without = world_model_losses(model, batch, cfg, None)
+    assert "head_sweeps" not in without and torch.isfinite(without["total"])
+    batch.sweeps = batch.clearance.repeat_interleave(3, dim=-1)  # (B, L, 24) metres
+    with_labels = world_model_losses(model, batch, cfg, None)
+    assert float(with_labels["head_sweeps"].detach()) > 0
+    assert float(with_labels["open_head_sweeps"].detach()) > 0
+    with_labels["total"].backward()
+    assert model.heads.sweeps[0].weight.grad.abs().sum() > 0
+
+
 def test_kl_falls_on_synthetic_sequences(fitted):
     _, history, _ = fitted
     early = np.mean([h["kl_raw"] for h in history[:15]])
@@ -605,7 +621,8 @@ def test_collision_foresight_reads_the_arc_danger_beside_the_continuation_head_a
 def test_quick_training_runs_with_the_measured_switches_on_and_the_checkpoint_keeps_them(tmp_path):
     """The rehearsal switches and the band-balanced TTC loss (off in the shipped checkpoint),
     given as `--set` settings, through the whole trainer: the mirror term's second encoder pass,
-    rehearsals without the continuation head, the swept map, the pooled TTC bands."""
+    rehearsals without the continuation head, the swept map read from the sweep head (its labels
+    recorded, its loss fitted), the pooled TTC bands."""
     from rider_bench.methods.rider import trainer
     from rider_bench.methods.rider.checkpoint import load_checkpoint
     from rider_bench.methods.rider.planner import RiderPlanner
@@ -614,7 +631,8 @@ def test_quick_training_runs_with_the_measured_switches_on_and_the_checkpoint_ke
     from rider_bench.worlds.testing import flat_world
 
     switches = {"actor_mirror_weight": 1.0, "continuation_head_in_rehearsal": False,
-                "swept_contact_margin": 0.5, "ttc_band_balanced": True}
+                "swept_contact_margin": 0.5, "ttc_band_balanced": True, "sweep_head": True,
+                "swept_map": "sweeps"}
     ckpt = trainer.train(world=flat_world(route_length=20.0), budget="quick", out=tmp_path / "r.pt",
                          progress=False, settings=switches)
     cfg = load_checkpoint(ckpt).cfg

@@ -18,12 +18,14 @@ CHECKPOINT_FORMAT = 2  # bump when the saved layout or the network shapes change
 
 
 ACTOR_GRADIENTS = ("dynamics", "reinforce")
+SWEPT_MAPS = ("bearing", "points", "sweeps")
 # Fields added after the shipped checkpoint was saved, with the value a checkpoint without them
 # is read with (the networks it was trained as); at that value they stay out of a trial's key.
 ADDED_FIELDS = {"grid_coordinates": False, "grid_sector_distances": False, "grid_local_clearance": False,
                 "clearance_contact_margin": 0.0, "arc_danger_time": 0.0,
                 "continuation_head_in_rehearsal": True, "actor_mirror_weight": 0.0,
-                "swept_contact_margin": 0.0, "ttc_band_balanced": False}
+                "swept_contact_margin": 0.0, "ttc_band_balanced": False, "swept_map": "bearing",
+                "sweep_head": False}
 # Older still: before `dynamics_residual` D_v predicted z' itself.
 LEGACY_FIELDS = {"dynamics_residual": False, **ADDED_FIELDS}
 # Fields that fix the networks' shapes or what their outputs mean: a checkpoint keeps its own.
@@ -162,6 +164,21 @@ class RiderConfig:
     # against true 0.76 / 0.55 / 0.33 m before the traced tree) while the TTC head read 2.0-2.5 s
     # against a true 0.1-0.3 s there, and D_v's later latents forget what the start frame saw.
     swept_contact_margin: float = 0.0
+    # How rehearsals read that map. "bearing": the sector of the travel's bearing from the start,
+    # its free distance against the distance travelled. "points": the leading edges of the stopped
+    # footprint sweeps, less what another sweep proves free (methods/rider/free_space.py); the
+    # imagined footprint reaching one is the contact. Why: with "bearing" every way past a car 1.4 m
+    # ahead read as contact (a left turn's travel keeps a forward bearing for a metre) and the
+    # 17 Dec actor stood there; docs/rider.md ("The point map") has the oracle test of both.
+    # "sweeps": the same points from the sweep head's 24 per-direction clearances (needs
+    # `sweep_head`); each sector's one value stands for three sweeps, and the points map puts
+    # phantom obstacles where the two sweeps it did not stop on were free (with the true labels
+    # near obstacles: 32 % of free commands stopped from 8 sectors, 19 % from 24 sweeps;
+    # benchmarks/rider_map_oracle.py).
+    swept_map: str = "bearing"
+    # A head on z for the 24 footprint sweeps (every 15 degrees; sim.danger.sweep_clearance), the
+    # labels the 8 sectors are minima of; read only by `swept_map = "sweeps"`.
+    sweep_head: bool = False
     fail_penalty_horizons: float = 1.5  # a predicted failure costs this many horizons of full-speed
     # progress at the current lambda_1 (1.5 x 0.4 x 3 m/s x 15 steps = 27 in the last stage, 6.75 in
     # the first). A fixed 30 against lambda_1 = 0.1 (progress 0.3 a step) made the first stage's
@@ -196,6 +213,10 @@ class RiderConfig:
         if self.actor_gradient not in ACTOR_GRADIENTS:  # a typo must not silently mean REINFORCE
             raise ValueError(f"actor_gradient must be one of {', '.join(ACTOR_GRADIENTS)}, "
                              f"got {self.actor_gradient!r}")
+        if self.swept_map not in SWEPT_MAPS:
+            raise ValueError(f"swept_map must be one of {', '.join(SWEPT_MAPS)}, got {self.swept_map!r}")
+        if self.swept_map == "sweeps" and not self.sweep_head:
+            raise ValueError("swept_map \"sweeps\" reads the sweep head: set sweep_head too")
 
     def with_training_settings_of(self, current: RiderConfig) -> RiderConfig:
         """This checkpoint's network shapes with `current`'s training settings: a resumed run

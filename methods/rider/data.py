@@ -16,7 +16,13 @@ import torch
 
 from rider_bench.planner import Action, Observation, Task
 from rider_bench.rewards import reward_terms
-from rider_bench.sim.danger import footprint_distances, time_to_collision, wedge_clearance
+from rider_bench.sim.danger import (
+    footprint_distances,
+    sectors_of_sweeps,
+    sweep_angles,
+    sweep_clearance,
+    time_to_collision,
+)
 from rider_bench.trial import EpisodeConfig
 from rider_bench.worlds.world import World
 
@@ -31,6 +37,8 @@ DANGER_CLEARANCE = 2.0  # metres of footprint sweep ahead under which a frame co
 FRAME_KEYS = ("rgb", "depth", "elevation", "known", "state", "waypoint")
 LABEL_KEYS = ("action", "motion", "motion_mask", "clearance", "obstacle", "failure", "contact", "ttc",
               "speed", "probe_action", "probe_ttc")
+# Labels that episodes recorded before them lack; a batch carries one only when all its windows have it.
+OPTIONAL_LABEL_KEYS = ("sweeps",)  # (T, 24) footprint sweep clearances, metres (`sweep_head`)
 
 
 @dataclass
@@ -256,7 +264,7 @@ def record_episode(episode, policy: CollectionPolicy, cfg: RiderConfig, seed: in
     has its privileged labels (the reset frame, which has none, only chooses the first action).
     The policy chooses at frames; on ticks without a frame the last command is held."""
     dt_units = np.array([cfg.max_speed, cfg.max_speed, cfg.max_omega]) / cfg.model_hz
-    frames: dict[str, list] = {k: [] for k in FRAME_KEYS + LABEL_KEYS}
+    frames: dict[str, list] = {k: [] for k in FRAME_KEYS + LABEL_KEYS + OPTIONAL_LABEL_KEYS}
     poses: list[np.ndarray] = []
     reward_sum, reason = 0.0, "cut"
     task, obs = episode.reset(seed=seed)
@@ -315,12 +323,14 @@ def record_episode(episode, policy: CollectionPolicy, cfg: RiderConfig, seed: in
                          policy=policy.name)
 
 
-def danger_labels(episode, priv, gaps: np.ndarray, cfg: RiderConfig) -> tuple[np.ndarray, float]:
-    """(wedge clearance (8,), r_obs label from the footprint gaps) at the robot's true pose."""
+def danger_labels(episode, priv, gaps: np.ndarray, cfg: RiderConfig) -> tuple[np.ndarray, np.ndarray, float]:
+    """(wedge clearance (8,), the 24 sweeps it is the sector minimum of, r_obs label from the
+    footprint gaps) at the robot's true pose."""
     x, y, yaw = (float(v) for v in priv.pose)
-    clearance = wedge_clearance(episode.obstacles, x, y, yaw, cfg.clearance_cap)
+    sweeps = sweep_clearance(episode.obstacles, x, y, yaw, sweep_angles(), cfg.clearance_cap)
     r_obs = reward_terms(0.0, 0.0, 0.0, gaps, cfg.d_min_body).obstacle
-    return clearance.astype(np.float32), max(r_obs, OBSTACLE_REWARD_FLOOR)
+    return (sectors_of_sweeps(sweeps).astype(np.float32), sweeps.astype(np.float32),
+            max(r_obs, OBSTACLE_REWARD_FLOOR))
 
 
 def probe_labels(episode, pose: np.ndarray, cfg: RiderConfig,
@@ -341,8 +351,9 @@ def _append_frame(frames: dict[str, list], obs: Observation, priv, labels) -> No
         frames[key].append(getattr(f, key))
     frames["action"].append(np.zeros(2, dtype=np.float32))  # filled in when the next command is chosen
     frames["ttc"].append(np.float32(1.0))  # likewise (time to collision along that command / cap)
-    clearance, r_obs = labels
+    clearance, sweeps, r_obs = labels
     frames["clearance"].append(clearance.reshape(N_SECTORS))
+    frames["sweeps"].append(sweeps)
     frames["obstacle"].append(np.float32(r_obs))
     frames["failure"].append(np.float32(0.0))
     frames["contact"].append(np.float32(0.0))
@@ -377,10 +388,11 @@ class ReplayBuffer:
         over-sampling ratio (measured: the first actor stood still, its mean imagined rollout
         predicting a failure about one step in ten)."""
         picks = self.pick_windows(batch, length, rng, failure_fraction, danger_fraction)
+        optional = tuple(k for k in OPTIONAL_LABEL_KEYS if all(k in ep.arrays for ep, _ in picks))
         stacked = {k: np.stack([ep.arrays[k][s:s + length] for ep, s in picks])
-                   for k in FRAME_KEYS + LABEL_KEYS}
+                   for k in FRAME_KEYS + LABEL_KEYS + optional}
         tensors = {k: torch.from_numpy(np.ascontiguousarray(v)) for k, v in stacked.items()}
-        for k in ("depth", "elevation", "state", "waypoint") + LABEL_KEYS:
+        for k in ("depth", "elevation", "state", "waypoint") + LABEL_KEYS + optional:
             tensors[k] = tensors[k].to(torch.float32)
         return SequenceBatch(**tensors)
 

@@ -85,7 +85,8 @@ def refit_dynamics(nets: RiderNetworks, replay: LatentReplay, updates: int, rng:
         for _ in range(updates):
             z, batch = replay.sample(batch_windows, cfg.window, rng)
             losses = open_loop_losses(nets, z, batch, replay.spread)
-            total = latent_weight * losses["latent"] + sum(w * losses[k] for k, w in weights.items())
+            heads = sum(w * losses[k] for k, w in weights.items() if k in losses)
+            total = latent_weight * losses["latent"] + heads
             opt.zero_grad()
             total.backward()
             torch.nn.utils.clip_grad_norm_(dynamics.parameters(), cfg.grad_clip)

@@ -20,10 +20,11 @@ from __future__ import annotations
 import torch
 from torch import nn
 
-from rider_bench.planner import ELEVATION_RESOLUTION, ELEVATION_SHAPE, STATE_DIM
+from rider_bench.planner import STATE_DIM
 from rider_bench.sim.danger import HALF_LENGTH, HALF_WIDTH
 
 from .config import RiderConfig
+from .free_space import cell_centres
 from .latent import Gaussian, GaussianLayer
 
 
@@ -37,20 +38,12 @@ def _conv_stack(in_ch: int, width: int) -> nn.Sequential:
     )
 
 
-def _cell_centres() -> tuple[torch.Tensor, torch.Tensor]:
-    """(32, 32) robot-frame x and y in metres of each elevation cell's centre (rows: x forward)."""
-    rows, cols = ELEVATION_SHAPE
-    x = (torch.arange(rows) - (rows - 1) / 2) * ELEVATION_RESOLUTION
-    y = (torch.arange(cols) - (cols - 1) / 2) * ELEVATION_RESOLUTION
-    return torch.meshgrid(x, y, indexing="ij")
-
-
 def footprint_coordinates() -> torch.Tensor:
     """(3, 32, 32): each elevation cell's robot-frame x and y and its centre's distance to the
     footprint box, in units of 8 m (the grid's half-width). A convolution sees a cell and its
     neighbours, not where they are; with these it can tell a tall cell beside the bumper from
     one 2 m away."""
-    xx, yy = _cell_centres()
+    xx, yy = cell_centres()
     gap = torch.hypot((xx.abs() - HALF_LENGTH).clamp_min(0), (yy.abs() - HALF_WIDTH).clamp_min(0))
     return torch.stack([xx, yy, gap]) / 8.0
 
@@ -62,7 +55,7 @@ SECTORS = 8
 def sector_of_cells() -> torch.Tensor:
     """(8, 32*32) bool: which 45-degree sector (centred on k*45 deg ccw from forward, as the
     clearance labels) each elevation cell's centre lies in, seen from the robot's centre."""
-    xx, yy = _cell_centres()
+    xx, yy = cell_centres()
     width = 2 * torch.pi / SECTORS
     sector = torch.floor(((torch.atan2(yy, xx) + width / 2) % (2 * torch.pi)) / width).long() % SECTORS
     return sector.reshape(1, -1) == torch.arange(SECTORS).reshape(-1, 1)

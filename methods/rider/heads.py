@@ -7,6 +7,7 @@ latent space during emulated rehearsals:
 * motion (z, a) -> the robot's own displacement over one control step (dx, dy, dyaw in the
   robot frame): moving the waypoint by it gives goal progress r_goal and heading r_align;
 * clearance z -> nearest obstacle surface distance in 8 robot-frame sectors;
+* sweeps z -> the footprint's free travel toward 24 directions (with `sweep_head`);
 * obstacle z -> the eq. (2) obstacle term r_obs (sum of -1/d_i within d_min);
 * continuation z -> logit that no contact (collision, flip, water) follows within N model steps;
 * time to collision (z, a) -> seconds until the body touches an obstacle on that command's arc;
@@ -26,6 +27,7 @@ from .dynamics import ACTION_DIM
 from .latent import mlp
 
 N_SECTORS = 8
+N_SWEEPS = 24  # rider_bench.sim.danger.SWEEPS
 FRONT_SECTORS = [7, 0, 1]  # front-right, front, front-left: the three the robot drives into
 OBSTACLE_REWARD_FLOOR = -10.0  # eq. (2)'s r_obs labels are clipped here (a touching obstacle gives -10)
 
@@ -36,6 +38,7 @@ class HeadOutputs:
     obstacle: torch.Tensor  # (...,) predicted r_obs, <= 0
     continuation_logit: torch.Tensor  # (...,)
     speed: torch.Tensor  # (...,) speed / max_speed
+    sweeps: torch.Tensor | None = None  # (..., 24) in [0, 1]: sweep clearance / clearance_cap (sweep_head)
 
 
 class RewardHeads(nn.Module):
@@ -48,6 +51,7 @@ class RewardHeads(nn.Module):
         self.continuation = mlp(q, h, 1)
         self.speed = mlp(q, h, 1)
         self.ttc = mlp(q + ACTION_DIM, h, 1)
+        self.sweeps = mlp(q, h, N_SWEEPS) if cfg.sweep_head else None
 
     def reward_heads(self, z: torch.Tensor, with_clearance: bool = False) -> HeadOutputs:
         """Only what the imagined reward reads (obstacle, continuation, and clearance when
@@ -55,9 +59,10 @@ class RewardHeads(nn.Module):
         rehearsals need, in training and when planning at execution. The clearance head costs
         about a third of the others, on every imagined step, so it is left out unless asked."""
         empty = z.new_empty(0)
+        sweeps = torch.sigmoid(self.sweeps(z)) if with_clearance and self.sweeps is not None else None
         return HeadOutputs(clearance=torch.sigmoid(self.clearance(z)) if with_clearance else empty,
                            obstacle=-F.softplus(self.obstacle(z)).squeeze(-1),
-                           continuation_logit=self.continuation(z).squeeze(-1), speed=empty)
+                           continuation_logit=self.continuation(z).squeeze(-1), speed=empty, sweeps=sweeps)
 
     def state_heads(self, z: torch.Tensor) -> HeadOutputs:
         return replace(self.reward_heads(z, with_clearance=True), speed=self.speed(z).squeeze(-1))

@@ -41,6 +41,7 @@ class SequenceBatch:
     # along their own arcs / cfg.ttc_cap (data.probe_labels); None in batches built without them
     probe_action: torch.Tensor | None = None
     probe_ttc: torch.Tensor | None = None
+    sweeps: torch.Tensor | None = None  # (B, L, 24) footprint sweep clearances, metres; None when absent
 
     @property
     def shape(self) -> tuple[int, int]:
@@ -95,7 +96,7 @@ def _head_losses(model: WorldModel, z: torch.Tensor, batch: SequenceBatch, sl: s
                                 torch.cat([taken_target, probe_target]) * cfg.ttc_cap)
     else:  # the taken commands' mean squared error plus the probes'
         ttc = taken_error.pow(2).sum() / denom + (probe_error.pow(2).mean() if probe_error.numel() else 0.0)
-    return {
+    losses = {
         "motion": motion,
         "clearance": F.mse_loss(out.clearance, clear_target) * 8.0,
         "obstacle": F.huber_loss(out.obstacle, obstacle_target),
@@ -103,13 +104,18 @@ def _head_losses(model: WorldModel, z: torch.Tensor, batch: SequenceBatch, sl: s
         "speed": F.mse_loss(out.speed, batch.speed[:, sl] / cfg.max_speed),
         "ttc": ttc,
     }
+    if out.sweeps is not None and batch.sweeps is not None:  # scaled as the 8 sectors' loss
+        sweep_target = (batch.sweeps[:, sl] / cfg.clearance_cap).clamp(0.0, 1.0)
+        losses["sweeps"] = F.mse_loss(out.sweeps, sweep_target) * 8.0
+    return losses
 
 
 def head_weights(cfg: RiderConfig) -> dict[str, float]:
-    """Each head loss's weight in the world-model objective (and in the D_v refit)."""
+    """Each head loss's weight in the world-model objective (and in the D_v refit); a head whose
+    loss a batch lacks (the sweeps, on episodes recorded before them) adds nothing."""
     return {"motion": cfg.motion_weight, "clearance": cfg.clearance_weight,
             "obstacle": cfg.obstacle_weight, "continuation": cfg.continuation_weight,
-            "speed": cfg.speed_weight, "ttc": cfg.ttc_weight}
+            "speed": cfg.speed_weight, "ttc": cfg.ttc_weight, "sweeps": cfg.clearance_weight}
 
 
 def world_model_losses(model: WorldModel, batch: SequenceBatch, cfg: RiderConfig,
@@ -151,7 +157,7 @@ def world_model_losses(model: WorldModel, batch: SequenceBatch, cfg: RiderConfig
     heads_open = _head_losses(model, torch.stack(open_latents, dim=1), batch, slice(1, length), cfg)
     weights = head_weights(cfg)
     head_total = sum(weights[k] * (heads_post[k] + cfg.open_loop_head_weight * heads_open[k])
-                     for k in weights)
+                     for k in weights if k in heads_post)
     kl_total = kl_scale * cfg.kl_weight * (kl_one + cfg.overshoot_weight * kl_open)
     total = kl_total - cfg.entropy_weight * entropy + head_total
     with torch.no_grad():

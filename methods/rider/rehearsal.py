@@ -19,6 +19,7 @@ import torch
 from .behavior import Actor, Critic
 from .config import RiderConfig
 from .features import goal_features
+from .free_space import PointMap, edge_travel, fine_sweep_directions
 from .heads import FRONT_SECTORS, HeadOutputs
 from .world_model import move_waypoint
 
@@ -117,12 +118,19 @@ class SweptClearance:
     forward), and the robot's imagined pose in that frame since (from the motion head). Static
     obstacles stay where the start frame saw them, so a rollout that travels a sector's free
     distance has reached what that sector holds, whatever D_v's later latents say (used when
-    `swept_contact_margin` > 0; `config.py` says why)."""
+    `swept_contact_margin` > 0; `config.py` says why). How the map is read is `swept_map`: the
+    sector of the travel's bearing ("bearing") or the free space of all 8 sweeps ("corridors")."""
 
-    def __init__(self, clearance: torch.Tensor, cfg: RiderConfig) -> None:
+    def __init__(self, clearance: torch.Tensor, cfg: RiderConfig, sweeps: torch.Tensor | None = None) -> None:
         self.free = clearance * cfg.clearance_cap  # (N, 8) metres
         self.pose = clearance.new_zeros(*clearance.shape[:-1], 3)  # (x, y, yaw) in the start frame
         self.cfg = cfg
+        self.points = None
+        if cfg.swept_map == "points":
+            self.points = PointMap.from_sectors(self.free, cfg.clearance_cap)
+        elif cfg.swept_map == "sweeps":  # `sweeps` (N, 24), fractions of the cap: the sweep head's
+            self.points = PointMap.from_sweeps(sweeps * cfg.clearance_cap, fine_sweep_directions(),
+                                               cfg.clearance_cap)
 
     def advance(self, displacement: torch.Tensor) -> torch.Tensor:
         """Move by one step's (dx, dy, dyaw) in the current robot frame -> (N,) P(contact) after it."""
@@ -130,7 +138,17 @@ class SweptClearance:
         dx, dy, dyaw = displacement.unbind(-1)
         c, s = torch.cos(yaw), torch.sin(yaw)
         self.pose = torch.stack([x + c * dx - s * dy, y + s * dx + c * dy, yaw + dyaw], dim=-1)
-        return swept_contact(self.free, self.pose[..., :2], self.cfg)
+        if self.points is None:
+            return swept_contact(self.free, self.pose[..., :2], self.cfg)
+        return point_contact(self.points, self.pose, self.cfg.swept_contact_margin)
+
+
+def point_contact(points: PointMap, pose: torch.Tensor, margin: float) -> torch.Tensor:
+    """(N, 3) pose in the start frame -> (N,) P(contact) with `swept_map = "points"`: 1 where the
+    footprint touches a point where the start map puts an obstacle (`free_space.PointMap`), falling
+    linearly to 0 at `margin` from it; nothing before the body has moved (standing beside an
+    obstacle is not a contact)."""
+    return points.contact(pose, margin) * (edge_travel(pose) / margin).clamp(0.0, 1.0)
 
 
 def swept_contact(free: torch.Tensor, travel: torch.Tensor, cfg: RiderConfig) -> torch.Tensor:
@@ -152,8 +170,8 @@ def start_map(model: ImaginationModel, z0: torch.Tensor, cfg: RiderConfig) -> Sw
     (or the model has no clearance head, as toy models in tests)."""
     if cfg.swept_contact_margin <= 0:
         return None
-    clearance = model.reward_heads(z0, with_clearance=True).clearance
-    return SweptClearance(clearance, cfg) if clearance.numel() else None
+    heads = model.reward_heads(z0, with_clearance=True)
+    return SweptClearance(heads.clearance, cfg, heads.sweeps) if heads.clearance.numel() else None
 
 
 def imagined_step(model: ImaginationModel, z: torch.Tensor, waypoint: torch.Tensor, action: torch.Tensor,

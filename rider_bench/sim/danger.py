@@ -6,8 +6,10 @@ from the body's footprint, not its centre: the collision box is 1.5 x 1.38 m (th
 2 m is 1.25 m from the front bumper but only 0.6 m from a side.
 
 * `footprint_distances`: ground-plane gap between the body rectangle and each obstacle.
-* `wedge_clearance`: per 45-degree sector, how far the whole footprint can translate in that
-  direction before touching an obstacle (a footprint-wide sweep over the sector's width). The
+* `sweep_clearance`: how far the whole footprint can translate toward a direction before
+  touching an obstacle (RIDER's finer map label: 24 directions, 15 degrees apart).
+* `wedge_clearance`: per 45-degree sector, the nearest of its three sweeps (the sector's centre
+  and 15 degrees either side: a footprint-wide sweep over the sector's width). The
   nearest-point-per-sector label it replaces let a car across the path read "free" whenever the
   car's nearest point fell in a side sector.
 * `time_to_collision`: seconds until the footprint touches an obstacle when driving a constant
@@ -24,7 +26,7 @@ HALF_LENGTH = 0.75  # metres, base_link collision box 1.5 x 1.38 m
 HALF_WIDTH = 0.69
 SECTORS = 8
 PERIMETER_SPACING = 0.12  # metres between sample points on the footprint edge (thin poles are 0.2 m+)
-WEDGE_SPREAD = np.radians((-15.0, 0.0, 15.0))  # ray directions across each 45-degree sector
+WEDGE_SPREAD = np.radians((-15.0, 0.0, 15.0))  # sweep directions across each 45-degree sector
 BODY_CLEARANCE = 0.15  # metres: the body box's underside above the ground (0.15-0.55 m)
 TTC_STEP = 0.1  # seconds between footprint checks along a commanded arc
 
@@ -78,17 +80,38 @@ def point_gaps(obstacles: ObstacleSet, points: np.ndarray, idx: np.ndarray) -> n
     return np.where(obstacles.is_box[idx], box, cyl)
 
 
+SWEEPS = 24  # footprint sweeps every 15 degrees: the three across each sector, shared by neighbours
+
+
+def sweep_angles() -> np.ndarray:
+    """(24,) the sweeps' directions, radians counter-clockwise from forward: sweep j at j x 15 deg."""
+    return np.arange(SWEEPS) * (2 * np.pi / SWEEPS)
+
+
+def sectors_of_sweeps(sweeps: np.ndarray) -> np.ndarray:
+    """(..., 24) sweep clearances -> (..., 8) wedge clearances: sector k is the nearest of the
+    sweeps at k x 45 deg and 15 deg either side (`WEDGE_SPREAD`)."""
+    k = np.arange(SECTORS) * 3
+    return np.minimum(np.minimum(sweeps[..., (k - 1) % SWEEPS], sweeps[..., k]), sweeps[..., k + 1])
+
+
 def wedge_clearance(obstacles: ObstacleSet, x: float, y: float, yaw: float,
                     cap: float = 5.0) -> np.ndarray:
     """(8,) free travel of the whole footprint toward each sector (sector k centred k*45 deg
-    counter-clockwise from forward), capped at `cap`: 2-D rays from every leading point of the
-    footprint's edge, at three angles across the sector, against every obstacle's footprint."""
+    counter-clockwise from forward), capped at `cap`: the nearest of `sweep_clearance` at three
+    angles across the sector."""
+    return sectors_of_sweeps(sweep_clearance(obstacles, x, y, yaw, sweep_angles(), cap))
+
+
+def sweep_clearance(obstacles: ObstacleSet, x: float, y: float, yaw: float, angles: np.ndarray,
+                    cap: float = 5.0) -> np.ndarray:
+    """(D,) free travel of the whole footprint translating toward each of `angles` (radians, robot
+    frame, counter-clockwise from forward), capped at `cap`: 2-D rays from every leading point of
+    the footprint's edge against every obstacle's footprint."""
     idx = obstacles.near(x, y, cap + HALF_LENGTH + HALF_WIDTH)
     idx = idx[obstacles.height[idx] > BODY_CLEARANCE]  # lower ones pass under the body
     if idx.size == 0:
-        return np.full(SECTORS, cap)
-    centres = np.arange(SECTORS) * (2 * np.pi / SECTORS)
-    angles = (centres[:, None] + WEDGE_SPREAD[None, :]).ravel()  # (D,) robot frame
+        return np.full(len(angles), cap)
     dirs = np.stack([np.cos(angles), np.sin(angles)], 1)
     leading = dirs @ _NORMALS.T > -1e-9  # (D, P): only edge points facing the travel direction lead
     # Rays in each obstacle's frame: origins (P, k), directions (D, k).
@@ -103,7 +126,7 @@ def wedge_clearance(obstacles: ObstacleSet, x: float, y: float, yaw: float,
     t_cyl = _ray_circle(lox[None], loy[None], ldx[:, None], ldy[:, None], hx)
     t = np.where(obstacles.is_box[idx], t_box, t_cyl).min(axis=2)  # (D, P)
     t = np.where(leading, t, np.inf).min(axis=1)
-    return np.minimum(t, cap).reshape(SECTORS, -1).min(axis=1)
+    return np.minimum(t, cap)
 
 
 def _ray_box(ox, oy, dx, dy, hx, hy) -> np.ndarray:

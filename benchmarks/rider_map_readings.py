@@ -13,6 +13,8 @@ Maps (each built from the frame alone, held fixed in its frame for the horizon):
   head, points      the same 8 clearances, `swept_map = "points"` (free_space.PointMap.from_sectors)
   label, bearing    the frame's true clearance labels, read by bearing (the geometry's own limit)
   label, points     the same, as points
+  label, sweeps     the frame's 24 true footprint sweeps as points (`swept_map = "sweeps"`' geometry)
+  head, sweeps      the checkpoint's sweep head (checkpoints with sweep_head), as points
   cells (T_u)       T_u's LocalClearance cell scores (the learned 3x3 scorer the clearance read-outs
                     come from; checkpoints with grid_local_clearance), every cell centre weighted by
                     its score (PointMap.from_cells)
@@ -42,7 +44,7 @@ from rider_bench.methods.rider.checkpoint import load_checkpoint  # noqa: E402
 from rider_bench.methods.rider.data import Collector, NearMissPolicy, NoisyExpertPolicy  # noqa: E402
 from rider_bench.methods.rider.encoder import TALL_CELL  # noqa: E402
 from rider_bench.methods.rider.features import encoder_inputs  # noqa: E402
-from rider_bench.methods.rider.free_space import PointMap  # noqa: E402
+from rider_bench.methods.rider.free_space import PointMap, fine_sweep_directions  # noqa: E402
 from rider_bench.methods.rider.rehearsal import SweptClearance, point_contact  # noqa: E402
 from rider_bench.rewards import FINAL_WEIGHTS  # noqa: E402
 from rider_bench.worlds.generate import load_world  # noqa: E402
@@ -59,14 +61,22 @@ def commands_of(rec, cfg) -> tuple[torch.Tensor, torch.Tensor]:
 def stops_of(map_kind: str, frame: dict, commands: torch.Tensor, cfg) -> list[bool]:
     """Whether `map_kind`'s map of one frame stops each of its (K, 2) (v, omega) commands."""
     k = len(commands)
+    if map_kind.endswith("sweeps"):
+        sweeps = frame["head_sweeps" if map_kind.startswith("head") else "label_sweeps"]
+        points = PointMap.from_sweeps(sweeps[None].expand(k, -1) * cfg.clearance_cap, fine_sweep_directions(),
+                                      cfg.clearance_cap)
+        return held_point_stops(points, commands, cfg)
     if map_kind.endswith("bearing") or map_kind.endswith("points"):
         free = frame["head" if map_kind.startswith("head") else "label"][None].repeat(k, 1)
         local = dataclasses.replace(cfg, swept_map=map_kind.split(", ")[1])
         swept = SweptClearance(free, local)
         return held_stops(swept.advance, local, commands)
     score = frame["cells_tu" if "T_u" in map_kind else "cells_rule"]
-    points = PointMap.from_cells(score[None].expand(k, -1, -1))
-    pose = torch.zeros(k, 3)
+    return held_point_stops(PointMap.from_cells(score[None].expand(k, -1, -1)), commands, cfg)
+
+
+def held_point_stops(points: PointMap, commands: torch.Tensor, cfg) -> list[bool]:
+    pose = torch.zeros(len(commands), 3)
 
     def advance(step: torch.Tensor) -> torch.Tensor:
         nonlocal pose
@@ -78,7 +88,8 @@ def stops_of(map_kind: str, frame: dict, commands: torch.Tensor, cfg) -> list[bo
     return held_stops(advance, cfg, commands)
 
 
-MAPS = ("head, bearing", "head, points", "label, bearing", "label, points", "cells (T_u)", "cells (rule)")
+MAPS = ("head, bearing", "head, points", "head, sweeps", "label, bearing", "label, points", "label, sweeps",
+        "cells (T_u)", "cells (rule)")
 
 
 @torch.no_grad()
@@ -92,7 +103,11 @@ def frames_of(nets, rec) -> list[dict]:
     tu = torch.sigmoid(local.net(grid[:, :2]))[:, 0] if local is not None else torch.zeros_like(grid[:, 0])
     rule = ((grid[:, 0] > TALL_CELL / cfg.elevation_scale) & (grid[:, 1] > 0)).float()
     label = torch.as_tensor(a["clearance"]).float()  # metres; the head reads fractions of the cap
+    sweeps = torch.as_tensor(a["sweeps"]).float() / cfg.clearance_cap
+    heads = nets.model.reward_heads(z, with_clearance=True)
+    head_sweeps = heads.sweeps if heads.sweeps is not None else None
     return [{"head": head[t], "label": label[t] / cfg.clearance_cap, "cells_tu": tu[t], "cells_rule": rule[t],
+             "label_sweeps": sweeps[t], "head_sweeps": None if head_sweeps is None else head_sweeps[t],
              "front": float(label[t, [0, 1, 7]].min())} for t in range(len(z))]
 
 
@@ -120,8 +135,9 @@ def main() -> None:
     recs += [collector.collect(rammer, max_frames, FINAL_WEIGHTS) for _ in range(args.crashes)]
     collector.close()
     horizon_s = cfg.horizon / cfg.model_hz
+    maps = [m for m in MAPS if nets.cfg.sweep_head or m != "head, sweeps"]
     counts = {m: {"hit": 0, "missed": 0, "free": 0, "stopped": 0, "near_free": 0, "near_stopped": 0}
-              for m in MAPS}
+              for m in maps}
     n_frames = 0
     for rec in recs:
         actions, ttc = commands_of(rec, cfg)
@@ -130,7 +146,7 @@ def main() -> None:
             commands = scale_action(actions[t], cfg.max_speed, cfg.max_omega, cfg.reverse_fraction)
             hits = (ttc[t] < horizon_s - 1e-6).tolist()
             near = frame["front"] < 2.0
-            for m in MAPS:
+            for m in maps:
                 for hit, stop in zip(hits, stops_of(m, frame, commands, cfg), strict=True):
                     c = counts[m]
                     if hit:

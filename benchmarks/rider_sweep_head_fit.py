@@ -90,7 +90,7 @@ def main() -> None:
         loss.backward()
         opt.step()
         if step % 500 == 0:
-            print(json.dumps({"update": step, "loss": round(float(loss), 5)}), flush=True)
+            print(json.dumps({"update": step, "loss": round(float(loss.detach()), 5)}), flush=True)
     print(json.dumps({"replay": report(nets, z, target)}))
     rng = np.random.default_rng(7)
     world = load_world("urban", section="eval")

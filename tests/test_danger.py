@@ -93,3 +93,23 @@ def test_probe_commands_cover_the_action_box_and_read_a_parked_car_along_their_o
     assert ttc[straight] * cfg.ttc_cap == pytest.approx(2.0 / vw[straight, 0], abs=0.11)
     slow = vw[:, 0] < 2.0 / cfg.ttc_cap - 0.1  # cannot reach the car within the cap
     assert slow.any() and np.all(ttc[slow] == 1.0)
+
+
+def test_each_sector_is_the_nearest_of_its_three_sweeps_and_a_sweep_reads_its_own_direction():
+    """The 24 sweep labels (RIDER's sweep head) and the 8 sectors they are minima of."""
+    from types import SimpleNamespace
+
+    from rider_bench.methods.rider.config import RiderConfig
+    from rider_bench.methods.rider.data import danger_labels
+    from rider_bench.sim.danger import SWEEPS, sectors_of_sweeps, sweep_angles, sweep_clearance
+
+    wall = scene(box(3.0, 0.0, 0.3, 8.0))  # its face 3 - 0.15 - 0.75 = 2.1 m past the bumper
+    sweeps = sweep_clearance(wall, 0.0, 0.0, 0.0, sweep_angles(), cap=5.0)
+    assert sweeps.shape == (SWEEPS,)
+    assert sweeps[0] == pytest.approx(2.1, abs=0.02)  # straight at it
+    assert sweeps[2] == pytest.approx(2.1 / np.cos(np.radians(30)), abs=0.05)  # 30 degrees: farther along
+    assert sweeps[12] == 5.0  # behind: free
+    assert np.allclose(sectors_of_sweeps(sweeps), wedge_clearance(wall, 0.0, 0.0, 0.0, cap=5.0))
+    priv = SimpleNamespace(pose=np.array([0.0, 0.0, 0.0]))
+    clearance, recorded, _ = danger_labels(SimpleNamespace(obstacles=wall), priv, np.zeros(0), RiderConfig())
+    assert np.allclose(recorded, sweeps) and np.allclose(clearance, sectors_of_sweeps(sweeps))

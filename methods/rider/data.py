@@ -39,6 +39,9 @@ LABEL_KEYS = ("action", "motion", "motion_mask", "clearance", "obstacle", "failu
               "speed", "probe_action", "probe_ttc")
 # Labels that episodes recorded before them lack; a batch carries one only when all its windows have it.
 OPTIONAL_LABEL_KEYS = ("sweeps",)  # (T, 24) footprint sweep clearances, metres (`sweep_head`)
+# Recorded beside the labels, never fed to a network: (T, 3) the true pose (x, y, yaw) of each
+# frame, so offline studies can relabel a frame (benchmarks/rider_sweep_head_fit.py --d-min-body).
+POSE_KEY = "pose"
 
 
 @dataclass
@@ -264,7 +267,7 @@ def record_episode(episode, policy: CollectionPolicy, cfg: RiderConfig, seed: in
     has its privileged labels (the reset frame, which has none, only chooses the first action).
     The policy chooses at frames; on ticks without a frame the last command is held."""
     dt_units = np.array([cfg.max_speed, cfg.max_speed, cfg.max_omega]) / cfg.model_hz
-    frames: dict[str, list] = {k: [] for k in FRAME_KEYS + LABEL_KEYS + OPTIONAL_LABEL_KEYS}
+    frames: dict[str, list] = {k: [] for k in FRAME_KEYS + LABEL_KEYS + OPTIONAL_LABEL_KEYS + (POSE_KEY,)}
     poses: list[np.ndarray] = []
     reward_sum, reason = 0.0, "cut"
     task, obs = episode.reset(seed=seed)
@@ -295,6 +298,7 @@ def record_episode(episode, policy: CollectionPolicy, cfg: RiderConfig, seed: in
         if out.obs is not None:
             _append_frame(frames, out.obs, priv, danger_labels(episode, priv, gaps, cfg))
             poses.append(np.asarray(priv.pose, dtype=np.float64))
+            frames[POSE_KEY].append(poses[-1].astype(np.float32))
             probes, probe_ttc = probe_labels(episode, poses[-1], cfg, probe_rng)
             frames["probe_action"].append(probes)
             frames["probe_ttc"].append(probe_ttc)

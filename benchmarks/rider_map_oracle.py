@@ -88,11 +88,11 @@ def map_stops(clearance: np.ndarray, cfg: RiderConfig) -> list[bool]:
     return held_stops(swept.advance, cfg)
 
 
-def fine_map_stops(sweeps: np.ndarray, cfg: RiderConfig) -> list[bool]:
+def fine_map_stops(sweeps: np.ndarray, cfg: RiderConfig, commands=COMMANDS) -> list[bool]:
     """As `map_stops` for the point map of the 24 per-direction sweeps (`swept_map = "sweeps"`)."""
-    length = torch.as_tensor(sweeps, dtype=torch.float32)[None].repeat(len(COMMANDS), 1)
+    length = torch.as_tensor(sweeps, dtype=torch.float32)[None].repeat(len(commands), 1)
     candidates = PointMap.from_sweeps(length, fine_sweep_directions(), cfg.clearance_cap)
-    pose = torch.zeros(len(COMMANDS), 3)
+    pose = torch.zeros(len(commands), 3)
 
     def advance(step: torch.Tensor) -> torch.Tensor:
         nonlocal pose
@@ -101,7 +101,7 @@ def fine_map_stops(sweeps: np.ndarray, cfg: RiderConfig) -> list[bool]:
                             pose[:, 1] + s * step[:, 0] + c * step[:, 1], pose[:, 2] + step[:, 2]], -1)
         return point_contact(candidates, pose, cfg.swept_contact_margin)
 
-    return held_stops(advance, cfg)
+    return held_stops(advance, cfg, commands)
 
 
 def held_stops(advance, cfg: RiderConfig, commands=COMMANDS) -> list[bool]:

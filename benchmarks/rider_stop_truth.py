@@ -6,8 +6,12 @@ docs/rider.md ("Measured: the swept-clearance run") quotes these figures: a stop
 parked car where turning left is free. The heading is read from the path (the robot may have
 turned on the spot since), so the figures describe the pose it drove in on.
 
+With `--map-margin M` it also prints which of the commands the `sweeps` start map, fed the true
+24 sweeps at that pose, stops within one horizon (2 s) at margin M (`rider_map_oracle.py`'s
+test): whether a perfect sweep head would leave a way past.
+
 Run: .venv/bin/python benchmarks/rider_stop_truth.py --db results/scratch/s12/eval.sqlite
-         [--world urban] [--planner rider]
+         [--world urban] [--planner rider] [--map-margin 0.25]
 """
 
 from __future__ import annotations
@@ -20,7 +24,10 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from rider_bench.sim.danger import time_to_collision, wedge_clearance  # noqa: E402
+from rider_map_oracle import fine_map_stops  # noqa: E402
+
+from rider_bench.methods.rider.config import RiderConfig  # noqa: E402
+from rider_bench.sim.danger import sweep_angles, sweep_clearance, time_to_collision, wedge_clearance  # noqa: E402
 from rider_bench.sim.obstacles import ObstacleSet  # noqa: E402
 from rider_bench.sim.terrain import TerrainGrid  # noqa: E402
 from rider_bench.store import Store, parse_path  # noqa: E402
@@ -42,6 +49,7 @@ def main() -> None:
     parser.add_argument("--db", type=Path, required=True)
     parser.add_argument("--world", default="urban")
     parser.add_argument("--planner", default="rider")
+    parser.add_argument("--map-margin", type=float, default=None)
     args = parser.parse_args()
     if not args.db.is_file():
         parser.error(f"no store at {args.db}")
@@ -61,6 +69,12 @@ def main() -> None:
         print("  true clearance by sector (forward, then counter-clockwise), m:",
               np.round(clearance, 2).tolist())
         print(f"  true time to collision (s) of v m/s / omega rad/s: {ttc}")
+        if args.map_margin is not None:
+            cfg = RiderConfig(swept_contact_margin=args.map_margin, sweep_head=True, swept_map="sweeps")
+            sweeps = sweep_clearance(obstacles, x, y, yaw, sweep_angles(), cfg.clearance_cap)
+            stops = fine_map_stops(sweeps, cfg, COMMANDS)
+            print(f"  stopped by the sweeps map of the true sweeps (margin {args.map_margin} m): "
+                  f"{[f'{v}/{w:+}' for (v, w), stop in zip(COMMANDS, stops, strict=True) if stop]}")
 
 
 if __name__ == "__main__":

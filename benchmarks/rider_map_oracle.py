@@ -9,7 +9,8 @@ collision (`time_to_collision`): what the map geometry itself gets wrong, before
 Poses: along the world's route, every `--spacing` metres, with a random lateral offset (up to
 `--offset` m) and heading error (up to 0.6 rad); poses already touching an obstacle are skipped.
 A command "hits" when its true time to collision is under the horizon; the map "stops" it when
-its contact reaches 0.5 at some step. Reported per map reading ("bearing", "points"): hits
+its contact reaches 0.5 at some step. Reported per map reading ("bearing", "points", and "sweeps"
+from the 24 sweeps the 8 sectors are minima of): hits
 missed, free commands stopped (all poses, and poses with an obstacle within 2 m of the front).
 
 Run: .venv/bin/python benchmarks/rider_map_oracle.py [--world urban] [--section eval]
@@ -30,11 +31,10 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from rider_bench.methods.rider.config import SWEPT_MAPS, RiderConfig  # noqa: E402
 from rider_bench.methods.rider.free_space import PointMap, fine_sweep_directions  # noqa: E402
-from rider_bench.methods.rider.rehearsal import SweptClearance, point_contact  # noqa: E402
+from rider_bench.methods.rider.rehearsal import SweptClearance, advance_pose, point_contact  # noqa: E402
 from rider_bench.sim.danger import (  # noqa: E402
     HALF_LENGTH,
     HALF_WIDTH,
-    SWEEPS,
     point_gaps,
     sweep_angles,
     sweep_clearance,
@@ -91,15 +91,18 @@ def map_stops(clearance: np.ndarray, cfg: RiderConfig) -> list[bool]:
 def fine_map_stops(sweeps: np.ndarray, cfg: RiderConfig, commands=COMMANDS) -> list[bool]:
     """As `map_stops` for the point map of the 24 per-direction sweeps (`swept_map = "sweeps"`)."""
     length = torch.as_tensor(sweeps, dtype=torch.float32)[None].repeat(len(commands), 1)
-    candidates = PointMap.from_sweeps(length, fine_sweep_directions(), cfg.clearance_cap)
+    return held_point_stops(PointMap.from_sweeps(length, fine_sweep_directions(), cfg.clearance_cap), cfg,
+                            commands)
+
+
+def held_point_stops(points: PointMap, cfg: RiderConfig, commands=COMMANDS) -> list[bool]:
+    """`held_stops` for a point map held in the start frame (`point_contact` at the config's margin)."""
     pose = torch.zeros(len(commands), 3)
 
     def advance(step: torch.Tensor) -> torch.Tensor:
         nonlocal pose
-        c, s = torch.cos(pose[:, 2]), torch.sin(pose[:, 2])
-        pose = torch.stack([pose[:, 0] + c * step[:, 0] - s * step[:, 1],
-                            pose[:, 1] + s * step[:, 0] + c * step[:, 1], pose[:, 2] + step[:, 2]], -1)
-        return point_contact(candidates, pose, cfg.swept_contact_margin)
+        pose = advance_pose(pose, step)
+        return point_contact(points, pose, cfg.swept_contact_margin)
 
     return held_stops(advance, cfg, commands)
 
@@ -143,11 +146,12 @@ def main() -> None:
     print(f"{args.world} {args.section}: {len(rows)} poses ({sum(r[3] for r in rows)} with an obstacle "
           f"within 2 m of the front), {len(COMMANDS)} commands each, horizon {horizon_s:.1f} s")
     for margin in args.margin or [0.5, 0.25]:
-        for geometry in (*SWEPT_MAPS, f"points, {SWEEPS} sweeps"):
-            cfg = dataclasses.replace(base, swept_contact_margin=margin, swept_map=geometry.split(",")[0])
+        for geometry in SWEPT_MAPS:  # "sweeps": the same points from the 24 true sweeps
+            cfg = dataclasses.replace(base, swept_contact_margin=margin, swept_map=geometry,
+                                      sweep_head=geometry == "sweeps")
             counts = {"hit": 0, "missed": 0, "free": 0, "stopped": 0, "near_free": 0, "near_stopped": 0}
             for clearance, sweeps, hits, near in rows:
-                stops = fine_map_stops(sweeps, cfg) if "sweeps" in geometry else map_stops(clearance, cfg)
+                stops = fine_map_stops(sweeps, cfg) if geometry == "sweeps" else map_stops(clearance, cfg)
                 for hit, stop in zip(hits, stops, strict=True):
                     if hit:
                         counts["hit"] += 1
@@ -158,7 +162,7 @@ def main() -> None:
                         counts["near_free"] += near
                         counts["near_stopped"] += near and stop
             share = lambda a, b, c=counts: f"{100 * c[a] / max(c[b], 1):.0f} %"  # noqa: E731
-            print(f"margin {margin} m, {geometry:18s}: hits missed {counts['missed']}/{counts['hit']} "
+            print(f"margin {margin} m, {geometry:8s}: hits missed {counts['missed']}/{counts['hit']} "
                   f"({share('missed', 'hit')}); free commands stopped {counts['stopped']}/{counts['free']} "
                   f"({share('stopped', 'free')}), near an obstacle {counts['near_stopped']}/"
                   f"{counts['near_free']} ({share('near_stopped', 'near_free')})")

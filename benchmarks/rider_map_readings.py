@@ -37,7 +37,7 @@ import torch
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from rider_map_oracle import held_stops  # noqa: E402
+from rider_map_oracle import held_point_stops, held_stops  # noqa: E402
 
 from rider_bench.methods.rider.behavior import scale_action  # noqa: E402
 from rider_bench.methods.rider.checkpoint import load_checkpoint  # noqa: E402
@@ -45,7 +45,7 @@ from rider_bench.methods.rider.data import Collector, NearMissPolicy, NoisyExper
 from rider_bench.methods.rider.encoder import TALL_CELL  # noqa: E402
 from rider_bench.methods.rider.features import encoder_inputs  # noqa: E402
 from rider_bench.methods.rider.free_space import PointMap, fine_sweep_directions  # noqa: E402
-from rider_bench.methods.rider.rehearsal import SweptClearance, point_contact  # noqa: E402
+from rider_bench.methods.rider.rehearsal import SweptClearance  # noqa: E402
 from rider_bench.rewards import FINAL_WEIGHTS  # noqa: E402
 from rider_bench.worlds.generate import load_world  # noqa: E402
 
@@ -65,27 +65,14 @@ def stops_of(map_kind: str, frame: dict, commands: torch.Tensor, cfg) -> list[bo
         sweeps = frame["head_sweeps" if map_kind.startswith("head") else "label_sweeps"]
         points = PointMap.from_sweeps(sweeps[None].expand(k, -1) * cfg.clearance_cap, fine_sweep_directions(),
                                       cfg.clearance_cap)
-        return held_point_stops(points, commands, cfg)
+        return held_point_stops(points, cfg, commands)
     if map_kind.endswith("bearing") or map_kind.endswith("points"):
         free = frame["head" if map_kind.startswith("head") else "label"][None].repeat(k, 1)
         local = dataclasses.replace(cfg, swept_map=map_kind.split(", ")[1])
         swept = SweptClearance(free, local)
         return held_stops(swept.advance, local, commands)
     score = frame["cells_tu" if "T_u" in map_kind else "cells_rule"]
-    return held_point_stops(PointMap.from_cells(score[None].expand(k, -1, -1)), commands, cfg)
-
-
-def held_point_stops(points: PointMap, commands: torch.Tensor, cfg) -> list[bool]:
-    pose = torch.zeros(len(commands), 3)
-
-    def advance(step: torch.Tensor) -> torch.Tensor:
-        nonlocal pose
-        c, s = torch.cos(pose[:, 2]), torch.sin(pose[:, 2])
-        pose = torch.stack([pose[:, 0] + c * step[:, 0] - s * step[:, 1],
-                            pose[:, 1] + s * step[:, 0] + c * step[:, 1], pose[:, 2] + step[:, 2]], -1)
-        return point_contact(points, pose, cfg.swept_contact_margin)
-
-    return held_stops(advance, cfg, commands)
+    return held_point_stops(PointMap.from_cells(score[None].expand(k, -1, -1)), cfg, commands)
 
 
 MAPS = ("head, bearing", "head, points", "head, sweeps", "label, bearing", "label, points", "label, sweeps",

@@ -108,3 +108,19 @@ def test_the_contact_has_a_finite_gradient_where_the_footprint_touches_a_point()
         pose = torch.tensor(start, requires_grad=True)
         (cells.contact(pose, 0.25) + edge_travel(pose)).sum().backward()
         assert bool(torch.isfinite(pose.grad).all())
+
+
+def test_the_map_oracle_script_compares_the_three_readings_on_the_true_labels():
+    """benchmarks/rider_map_oracle.py, on a sparse set of poses: one line per map reading, each
+    with the same hits and free commands counted (the truth does not depend on the reading)."""
+    import re
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    script = Path(__file__).resolve().parents[1] / "benchmarks" / "rider_map_oracle.py"
+    out = subprocess.run([sys.executable, str(script), "--spacing", "25", "--margin", "0.25"],
+                         capture_output=True, text=True, timeout=300, check=True).stdout
+    rows = re.findall(r"margin 0.25 m, (\w+) *: hits missed (\d+)/(\d+) .*stopped (\d+)/(\d+)", out)
+    assert [r[0] for r in rows] == ["bearing", "points", "sweeps"]
+    assert len({(r[2], r[4]) for r in rows}) == 1 and int(rows[0][2]) + int(rows[0][4]) > 0

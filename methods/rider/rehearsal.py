@@ -134,13 +134,19 @@ class SweptClearance:
 
     def advance(self, displacement: torch.Tensor) -> torch.Tensor:
         """Move by one step's (dx, dy, dyaw) in the current robot frame -> (N,) P(contact) after it."""
-        x, y, yaw = self.pose.unbind(-1)
-        dx, dy, dyaw = displacement.unbind(-1)
-        c, s = torch.cos(yaw), torch.sin(yaw)
-        self.pose = torch.stack([x + c * dx - s * dy, y + s * dx + c * dy, yaw + dyaw], dim=-1)
+        self.pose = advance_pose(self.pose, displacement)
         if self.points is None:
             return swept_contact(self.free, self.pose[..., :2], self.cfg)
         return point_contact(self.points, self.pose, self.cfg.swept_contact_margin)
+
+
+def advance_pose(pose: torch.Tensor, displacement: torch.Tensor) -> torch.Tensor:
+    """(..., 3) pose (x, y, yaw) in the start frame, moved by one step's (dx, dy, dyaw) given in
+    the pose's own robot frame."""
+    x, y, yaw = pose.unbind(-1)
+    dx, dy, dyaw = displacement.unbind(-1)
+    c, s = torch.cos(yaw), torch.sin(yaw)
+    return torch.stack([x + c * dx - s * dy, y + s * dx + c * dy, yaw + dyaw], dim=-1)
 
 
 def point_contact(points: PointMap, pose: torch.Tensor, margin: float) -> torch.Tensor:

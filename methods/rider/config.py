@@ -103,7 +103,9 @@ class RiderConfig:
     ttc_band_balanced: bool = False
     d_min_body: float = 1.5  # metres from the body's footprint: r_obs counts obstacles nearer than this
     # (the paper's d_min is not given; rider_bench.rewards.D_MIN = 2 m from the centre is 1.25 m from
-    # the bumper but 0.6 m from a side)
+    # the bumper but 0.6 m from a side). 20 Dec: at 1.5 m, turning past a parked car cost more r_obs
+    # than standing beside it; with the obstacle head refitted at 0.75 m an actor passed the car
+    # (docs/rider.md, "what a start map can say"); no full run at 0.75 m yet
     # --- emulated rehearsals, eq. (3) ---
     horizon: int = 15  # H, imagined steps (2 s at 7.5 Hz)
     gamma: float = 0.97
@@ -169,7 +171,7 @@ class RiderConfig:
     # footprint sweeps, less what another sweep proves free (methods/rider/free_space.py); the
     # imagined footprint reaching one is the contact. Why: with "bearing" every way past a car 1.4 m
     # ahead read as contact (a left turn's travel keeps a forward bearing for a metre) and the
-    # 17 Dec actor stood there; docs/rider.md ("The point map") has the oracle test of both.
+    # 17 Dec actor stood there; docs/rider.md ("what a start map can say") measures all three.
     # "sweeps": the same points from the sweep head's 24 per-direction clearances (needs
     # `sweep_head`); each sector's one value stands for three sweeps, and the points map puts
     # phantom obstacles where the two sweeps it did not stop on were free (with the true labels

@@ -1,17 +1,20 @@
-"""Where a frame's 8 footprint clearances put obstacles, as a rehearsal's start map.
+"""Where a frame's footprint clearances put obstacles, as a rehearsal's start map (`PointMap`).
 
-Each clearance label (`rider_bench.sim.danger.wedge_clearance`) says how far the whole footprint
-can translate toward its sector (at the sector's centre and +-15 degrees) before it touches
-something. So every footprint pose on those sweeps is free (their union is the free space the
-8 numbers prove), and a sector short of the cap has an obstacle somewhere on the leading edge
-of its stopped sweep. `ObstacleCandidates` keeps the leading-edge points of every stopped sweep
-that no sweep proves free: where the labels can put an obstacle. An imagined footprint that
-comes within the margin of one of them is a contact.
+Each sweep label (`rider_bench.sim.danger.sweep_clearance`) says how far the whole footprint can
+translate toward one direction before it touches something; the 8 sector clearances are each the
+nearest of three sweeps (the sector's centre and +-15 degrees). So every footprint pose on those
+sweeps is free (their union is the free space the numbers prove), and a sweep short of the cap
+has an obstacle somewhere on the leading edge of its stopped footprint. `PointMap.from_sweeps`
+keeps the leading-edge points of every stopped sweep that no sweep proves free: where the
+labels can put an obstacle (`from_sectors` gives each sector's value to its three sweeps;
+`from_cells` takes scored elevation-grid cells instead). An imagined footprint that comes
+within the margin of one of them is a contact (`rehearsal.point_contact`).
 
 Why not look the clearance up by the travel's bearing (`swept_map = "bearing"`): around a car
 1.4 m ahead, the travel of a left turn keeps a forward bearing for its first metre, so every way
 past the car read as contact, while the true time to collision of that turn was 3 s (free) and
-the 17 Dec actor stood in front of the car (docs/rider.md, "the swept-clearance run").
+the 17 Dec actor stood in front of the car (docs/rider.md, "the swept-clearance run"). How the
+readings compare, on true labels and on recorded frames: docs/rider.md, "what a start map can say".
 """
 
 from __future__ import annotations

@@ -119,7 +119,9 @@ class SweptClearance:
     obstacles stay where the start frame saw them, so a rollout that travels a sector's free
     distance has reached what that sector holds, whatever D_v's later latents say (used when
     `swept_contact_margin` > 0; `config.py` says why). How the map is read is `swept_map`: the
-    sector of the travel's bearing ("bearing") or the free space of all 8 sweeps ("corridors")."""
+    sector of the travel's bearing ("bearing"), the points where the 8 sectors' sweeps together
+    can put an obstacle ("points"), or the same from the sweep head's 24 sweeps ("sweeps";
+    `free_space.PointMap`)."""
 
     def __init__(self, clearance: torch.Tensor, cfg: RiderConfig, sweeps: torch.Tensor | None = None) -> None:
         self.free = clearance * cfg.clearance_cap  # (N, 8) metres

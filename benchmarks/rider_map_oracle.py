@@ -90,7 +90,7 @@ def map_stops(clearance: np.ndarray, cfg: RiderConfig) -> list[bool]:
 
 def fine_map_stops(sweeps: np.ndarray, cfg: RiderConfig, commands=COMMANDS) -> list[bool]:
     """As `map_stops` for the point map of the 24 per-direction sweeps (`swept_map = "sweeps"`)."""
-    length = torch.as_tensor(sweeps, dtype=torch.float32)[None].repeat(len(commands), 1)
+    length = torch.as_tensor(sweeps, dtype=torch.float32)[None].expand(len(commands), -1)
     return held_point_stops(PointMap.from_sweeps(length, fine_sweep_directions(), cfg.clearance_cap), cfg,
                             commands)
 
@@ -115,8 +115,6 @@ def held_stops(advance, cfg: RiderConfig, commands=COMMANDS) -> list[bool]:
     for _ in range(cfg.horizon):
         stopped |= advance(step) >= 0.5
     return stopped.tolist()
-
-
 
 
 def main() -> None:

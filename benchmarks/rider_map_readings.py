@@ -37,14 +37,14 @@ import torch
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from rider_map_oracle import held_point_stops, held_stops  # noqa: E402
+from rider_map_oracle import fine_map_stops, held_point_stops, held_stops  # noqa: E402
 
 from rider_bench.methods.rider.behavior import scale_action  # noqa: E402
 from rider_bench.methods.rider.checkpoint import load_checkpoint  # noqa: E402
 from rider_bench.methods.rider.data import Collector, NearMissPolicy, NoisyExpertPolicy  # noqa: E402
 from rider_bench.methods.rider.encoder import TALL_CELL  # noqa: E402
 from rider_bench.methods.rider.features import encoder_inputs  # noqa: E402
-from rider_bench.methods.rider.free_space import PointMap, fine_sweep_directions  # noqa: E402
+from rider_bench.methods.rider.free_space import PointMap  # noqa: E402
 from rider_bench.methods.rider.rehearsal import SweptClearance  # noqa: E402
 from rider_bench.rewards import FINAL_WEIGHTS  # noqa: E402
 from rider_bench.worlds.generate import load_world  # noqa: E402
@@ -63,9 +63,7 @@ def stops_of(map_kind: str, frame: dict, commands: torch.Tensor, cfg) -> list[bo
     k = len(commands)
     if map_kind.endswith("sweeps"):
         sweeps = frame["head_sweeps" if map_kind.startswith("head") else "label_sweeps"]
-        points = PointMap.from_sweeps(sweeps[None].expand(k, -1) * cfg.clearance_cap, fine_sweep_directions(),
-                                      cfg.clearance_cap)
-        return held_point_stops(points, cfg, commands)
+        return fine_map_stops(sweeps * cfg.clearance_cap, cfg, commands)
     if map_kind.endswith("bearing") or map_kind.endswith("points"):
         free = frame["head" if map_kind.startswith("head") else "label"][None].repeat(k, 1)
         local = dataclasses.replace(cfg, swept_map=map_kind.split(", ")[1])
@@ -86,13 +84,12 @@ def frames_of(nets, rec) -> list[dict]:
                                         cfg.depth_range, cfg.elevation_scale)
     z = nets.model.encode(image, grid, state).mean
     head = nets.model.reward_heads(z, with_clearance=True).clearance
+    head_sweeps = nets.model.sweep_clearance(z)
     local = nets.model.encoder.local
     tu = torch.sigmoid(local.net(grid[:, :2]))[:, 0] if local is not None else torch.zeros_like(grid[:, 0])
     rule = ((grid[:, 0] > TALL_CELL / cfg.elevation_scale) & (grid[:, 1] > 0)).float()
     label = torch.as_tensor(a["clearance"]).float()  # metres; the head reads fractions of the cap
     sweeps = torch.as_tensor(a["sweeps"]).float() / cfg.clearance_cap
-    heads = nets.model.reward_heads(z, with_clearance=True)
-    head_sweeps = heads.sweeps if heads.sweeps is not None else None
     return [{"head": head[t], "label": label[t] / cfg.clearance_cap, "cells_tu": tu[t], "cells_rule": rule[t],
              "label_sweeps": sweeps[t], "head_sweeps": None if head_sweeps is None else head_sweeps[t],
              "front": float(label[t, [0, 1, 7]].min())} for t in range(len(z))]

@@ -10,7 +10,7 @@ import torch
 from test_danger import box, scene
 
 from rider_bench.methods.rider.config import RiderConfig
-from rider_bench.methods.rider.free_space import PointMap, edge_travel, sweep_depth, sweep_directions
+from rider_bench.methods.rider.free_space import PointMap, edge_travel, fine_sweep_directions, sweep_depth
 from rider_bench.methods.rider.rehearsal import SweptClearance
 from rider_bench.sim.danger import HALF_LENGTH, HALF_WIDTH, time_to_collision, wedge_clearance
 
@@ -31,7 +31,7 @@ def arc_contact(clearance: np.ndarray, v: float, omega: float, swept_map: str, s
 
 
 def test_a_point_is_inside_a_sweep_only_up_to_its_length():
-    forward = sweep_directions()[1:2]  # the front sector's centre direction (1, 0)
+    forward = fine_sweep_directions()[0:1]  # the front sector's centre direction (1, 0)
     assert torch.allclose(forward, torch.tensor([[1.0, 0.0]]), atol=1e-6)
     ahead = torch.tensor([[[HALF_LENGTH + 1.0, 0.0]]])  # 1 m ahead of the bumper
     assert float(sweep_depth(ahead, forward, torch.tensor([[1.5]]))[0, 0, 0]) > 0.4

@@ -25,8 +25,7 @@ from rider_bench.planner import ELEVATION_RESOLUTION, ELEVATION_SHAPE
 from rider_bench.sim.danger import (
     HALF_LENGTH,
     HALF_WIDTH,
-    SECTORS,
-    WEDGE_SPREAD,
+    SWEEP_SECTOR,
     footprint_points,
     sweep_angles,
 )
@@ -34,13 +33,6 @@ from rider_bench.sim.danger import (
 EDGE_SPACING = 0.25  # metres between candidate points on a sweep's leading edge
 INSIDE_TOLERANCE = 0.05  # metres a candidate must lie inside another sweep to count as proven free
 _AXIS = 1e-6  # a direction component below this is taken as exactly 0
-
-
-def sweep_directions() -> torch.Tensor:
-    """(3 x 8, 2) unit directions of the label's sweeps, sector by sector (as the label casts them)."""
-    centres = torch.arange(SECTORS, dtype=torch.float64) * (2 * torch.pi / SECTORS)
-    angles = (centres[:, None] + torch.as_tensor(WEDGE_SPREAD)[None, :]).reshape(-1)
-    return torch.stack([torch.cos(angles), torch.sin(angles)], -1).float()
 
 
 def fine_sweep_directions() -> torch.Tensor:
@@ -113,8 +105,7 @@ class PointMap:
     @classmethod
     def from_sectors(cls, clearance: torch.Tensor, cap: float) -> PointMap:
         """From the 8 sector clearances (N, 8 metres): each sector's value stands for its three sweeps."""
-        per_sweep = clearance.repeat_interleave(len(WEDGE_SPREAD), dim=-1)
-        return cls.from_sweeps(per_sweep, sweep_directions(), cap)
+        return cls.from_sweeps(clearance[..., torch.as_tensor(SWEEP_SECTOR)], fine_sweep_directions(), cap)
 
     @classmethod
     def from_cells(cls, score: torch.Tensor) -> PointMap:

@@ -59,13 +59,18 @@ class RewardHeads(nn.Module):
         rehearsals need, in training and when planning at execution. The clearance head costs
         about a third of the others, on every imagined step, so it is left out unless asked."""
         empty = z.new_empty(0)
-        sweeps = torch.sigmoid(self.sweeps(z)) if with_clearance and self.sweeps is not None else None
         return HeadOutputs(clearance=torch.sigmoid(self.clearance(z)) if with_clearance else empty,
                            obstacle=-F.softplus(self.obstacle(z)).squeeze(-1),
-                           continuation_logit=self.continuation(z).squeeze(-1), speed=empty, sweeps=sweeps)
+                           continuation_logit=self.continuation(z).squeeze(-1), speed=empty)
 
     def state_heads(self, z: torch.Tensor) -> HeadOutputs:
-        return replace(self.reward_heads(z, with_clearance=True), speed=self.speed(z).squeeze(-1))
+        return replace(self.reward_heads(z, with_clearance=True), speed=self.speed(z).squeeze(-1),
+                       sweeps=self.sweep_clearance(z))
+
+    def sweep_clearance(self, z: torch.Tensor) -> torch.Tensor | None:
+        """(..., 24) sweep clearance / cap, or None without `sweep_head`: read only by the start map
+        (`swept_map = "sweeps"`) and the losses, never on an imagined step."""
+        return torch.sigmoid(self.sweeps(z)) if self.sweeps is not None else None
 
     def motion_step(self, z: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
         """(..., 3) normalised displacement (dx, dy in max_speed*dt units, dyaw in max_omega*dt)."""

@@ -38,6 +38,9 @@ class ImaginationModel(Protocol):
     # (..., ) time to collision along the command's own arc / ttc_cap (read when arc_danger_time > 0)
     def time_to_collision(self, z: torch.Tensor, action: torch.Tensor) -> torch.Tensor: ...
 
+    # (..., 24) sweep clearance / cap of the start latent (read only with swept_map = "sweeps")
+    def sweep_clearance(self, z: torch.Tensor) -> torch.Tensor | None: ...
+
 
 @dataclass
 class Rollout:
@@ -178,8 +181,9 @@ def start_map(model: ImaginationModel, z0: torch.Tensor, cfg: RiderConfig) -> Sw
     (or the model has no clearance head, as toy models in tests)."""
     if cfg.swept_contact_margin <= 0:
         return None
-    heads = model.reward_heads(z0, with_clearance=True)
-    return SweptClearance(heads.clearance, cfg, heads.sweeps) if heads.clearance.numel() else None
+    clearance = model.reward_heads(z0, with_clearance=True).clearance
+    sweeps = model.sweep_clearance(z0) if cfg.swept_map == "sweeps" else None
+    return SweptClearance(clearance, cfg, sweeps) if clearance.numel() else None
 
 
 def imagined_step(model: ImaginationModel, z: torch.Tensor, waypoint: torch.Tensor, action: torch.Tensor,

@@ -58,5 +58,8 @@ class WorldModel(nn.Module):
     def reward_heads(self, z: torch.Tensor, with_clearance: bool = False) -> HeadOutputs:
         return self.heads.reward_heads(z, with_clearance)
 
+    def sweep_clearance(self, z: torch.Tensor) -> torch.Tensor | None:
+        return self.heads.sweep_clearance(z)
+
     def time_to_collision(self, z: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
         return self.heads.time_to_collision(z, action)

@@ -88,6 +88,9 @@ def sweep_angles() -> np.ndarray:
     return np.arange(SWEEPS) * (2 * np.pi / SWEEPS)
 
 
+SWEEP_SECTOR = np.round(np.arange(SWEEPS) / 3).astype(int) % SECTORS  # the sector each sweep lies in
+
+
 def sectors_of_sweeps(sweeps: np.ndarray) -> np.ndarray:
     """(..., 24) sweep clearances -> (..., 8) wedge clearances: sector k is the nearest of the
     sweeps at k x 45 deg and 15 deg either side (`WEDGE_SPREAD`)."""

@@ -2,7 +2,8 @@
 
 The docs/rider.md figures on the actor (the entropy weight, the final behaviour fit, the stronger
 anti-saturation penalty) come from this script. It needs the episodes of the run that wrote the
-checkpoint (`results/scratch/rider_episodes/`, written by `rider-bench train rider`; not in git).
+checkpoint (by default its run's folder, `trainer.episode_folder`: `results/scratch/rider_episodes/`
+for the shipped one; not in git).
 
 Run: .venv/bin/python benchmarks/rider_actor_refit.py [--checkpoint methods/checkpoints/rider.pt]
          [--fresh] [--updates 300] [--set actor_entropy=3e-3 ...] [--save OUT.pt]
@@ -86,7 +87,8 @@ def drive_trials(checkpoint: Path, world_name: str, section: str, trials: int) -
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--checkpoint", type=Path, default=Path("methods/checkpoints/rider.pt"))
-    parser.add_argument("--episodes-dir", type=Path, default=Path("results/scratch/rider_episodes"))
+    parser.add_argument("--episodes-dir", type=Path, default=None,
+                        help="default: the episode folder of the run that wrote --checkpoint")
     parser.add_argument("--fresh", action="store_true", help="start from a new actor and critic")
     parser.add_argument("--updates", type=int, default=300)
     parser.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",

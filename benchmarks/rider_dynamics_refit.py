@@ -1,13 +1,13 @@
 """Refit RIDER's D_v on T_u's frozen latents (methods/rider/dynamics_refit.py) and measure it on
 held-out episodes: the figures of docs/rider.md, "Three tries at D_v's foresight", item 2.
 
-It needs the episodes of the run that wrote the checkpoint (`results/scratch/rider_episodes/`,
-written by `rider-bench train rider`; not in git). One episode in 20 is held out; every other one
-is encoded once and D_v is fitted on latent windows, the heads frozen. It prints the held-out
-open-loop losses (512 fixed windows) of the checkpoint's D_v, then of the refitted one every 250
-updates, and saves the result (with --save; then `benchmarks/rider_actor_refit.py --checkpoint
-OUT` gives it the final behaviour fit, and `python -m rider_bench.methods.rider.diagnostics
---checkpoint OUT` measures it on eval frames).
+It needs the episodes of the run that wrote the checkpoint (by default that run's folder,
+`trainer.episode_folder`: `results/scratch/rider_episodes/` for the shipped one; not in git). One
+episode in 20 is held out; every other one is encoded once and D_v is fitted on latent windows, the
+heads frozen. It prints the held-out open-loop losses (512 fixed windows) of the checkpoint's D_v,
+then of the refitted one every 250 updates, and saves the result (with --save; then
+`benchmarks/rider_actor_refit.py --checkpoint OUT` gives it the final behaviour fit, and `python -m
+rider_bench.methods.rider.diagnostics --checkpoint OUT` measures it on eval frames).
 
 Run: .venv/bin/python benchmarks/rider_dynamics_refit.py [--updates 2500] [--direct] [--save OUT.pt]
   (16 Dec: residual 2,500 updates, and --direct 1,000 updates: the residual/direct comparison)
@@ -37,7 +37,8 @@ from rider_bench.methods.rider.data import ReplayBuffer  # noqa: E402
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--checkpoint", type=Path, default=Path("methods/checkpoints/rider.pt"))
-    parser.add_argument("--episodes-dir", type=Path, default=Path("results/scratch/rider_episodes"))
+    parser.add_argument("--episodes-dir", type=Path, default=None,
+                        help="default: the episode folder of the run that wrote --checkpoint")
     parser.add_argument("--updates", type=int, default=2500)
     parser.add_argument("--direct", action="store_true", help="a fresh direct (non-residual) D_v")
     parser.add_argument("--save", type=Path, default=None)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import replace
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -366,7 +367,11 @@ def test_a_resumed_run_writes_where_it_resumed_unless_told_otherwise(tmp_path):
 
     full, run = get_budget("full"), tmp_path / "run.pt"
     assert _default_paths(full, None, run) == (run, tmp_path / "run_log.csv")  # not the shipped file
-    assert episode_folder(_default_paths(full, None, run)[0]).name == "run_episodes"
+    assert episode_folder(_default_paths(full, None, run)[0]) == tmp_path / "run_episodes"
+    # two runs of the same name in different folders keep separate episodes (a run once cleared
+    # another's); the shipped run's stay out of the checkpoints folder, which is in git
+    assert episode_folder(tmp_path / "a" / "rider.pt") != episode_folder(tmp_path / "b" / "rider.pt")
+    assert episode_folder(DEFAULT_CHECKPOINT) == Path("results/scratch/rider_episodes")
     assert _default_paths(full, None)[0] == DEFAULT_CHECKPOINT
     assert _default_paths(full, tmp_path / "other.pt", run)[0] == tmp_path / "other.pt"
 

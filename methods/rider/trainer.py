@@ -192,8 +192,13 @@ def _mean(rows: list[dict[str, float]], key: str) -> float:
 
 
 def episode_folder(out: Path) -> Path:
-    """Where a run's collected episodes live (not in git): results/scratch, keyed by the output."""
-    return Path("results/scratch") / f"{out.stem}_episodes"
+    """Where a run's collected episodes live (not in git): beside its checkpoint, as its log is,
+    so two runs both named rider.pt in different folders never clear each other's episodes; the
+    shipped run's go to results/scratch (the checkpoint's own folder is in git)."""
+    out = Path(out)
+    if out.resolve() == DEFAULT_CHECKPOINT.resolve():
+        return Path("results/scratch") / f"{out.stem}_episodes"
+    return out.with_name(f"{out.stem}_episodes")
 
 
 def train(world: str | World = "urban", section: str = "train", budget: str = "full", out: Path | None = None,

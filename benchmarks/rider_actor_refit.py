@@ -7,7 +7,7 @@ for the shipped one; not in git).
 
 Run: .venv/bin/python benchmarks/rider_actor_refit.py [--checkpoint methods/checkpoints/rider.pt]
          [--fresh] [--updates 300] [--set actor_entropy=3e-3 ...] [--save OUT.pt]
-         [--trials 4 --world urban --section train]
+         [--trials 4 --world urban --section train] [--seed 0]
 
 It prints, before and after the refit, on 20 replay episodes (drawn from the same folder): the
 actor's mean speed command
@@ -95,6 +95,8 @@ def main() -> None:
                         help="a RiderConfig field for the refit (JSON value)")
     parser.add_argument("--save", type=Path, default=None)
     parser.add_argument("--trials", type=int, default=0)
+    parser.add_argument("--seed", type=int, default=0,
+                        help="the refit's seed: which replay episodes it draws, and its rehearsals' noise")
     parser.add_argument("--world", default="urban")
     parser.add_argument("--section", default="train")
     args = parser.parse_args()
@@ -103,13 +105,13 @@ def main() -> None:
     if args.fresh:
         fresh = RiderNetworks.create(nets.cfg, 5)
         nets.actor, nets.critic = fresh.actor, fresh.critic
-    rng = np.random.default_rng(0)
+    rng = np.random.default_rng(args.seed)  # the 250 replay episodes drawn, and the probe
     buffer = ReplayBuffer(10**7)
     for i in sorted(rng.choice(len(paths), min(250, len(paths)), replace=False)):
         buffer.add(load_episode(paths[i]))
     probe = [load_episode(paths[i]) for i in rng.choice(len(paths), min(20, len(paths)), replace=False)]
     print(json.dumps({"before": actor_report(nets, probe)}))
-    learner = Learner(nets, torch.Generator().manual_seed(0))
+    learner = Learner(nets, torch.Generator().manual_seed(args.seed))
     learner.fit_behavior(buffer, get_budget("full"), FINAL_WEIGHTS, rng, updates=args.updates)
     print(json.dumps({f"after {args.updates} updates": actor_report(nets, probe)}))
     if args.save or args.trials:

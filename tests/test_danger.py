@@ -113,3 +113,23 @@ def test_each_sector_is_the_nearest_of_its_three_sweeps_and_a_sweep_reads_its_ow
     priv = SimpleNamespace(pose=np.array([0.0, 0.0, 0.0]))
     clearance, recorded, _ = danger_labels(SimpleNamespace(obstacles=wall), priv, np.zeros(0), RiderConfig())
     assert np.allclose(recorded, sweeps) and np.allclose(clearance, sectors_of_sweeps(sweeps))
+
+
+def test_the_close_range_study_names_the_obstacle_nearest_the_body_not_the_nearest_centre():
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[1] / "benchmarks" / "rider_close_range_by_kind.py"
+    spec = importlib.util.spec_from_file_location("rider_close_range_by_kind", path)
+    study = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(study)
+    # A long wall 0.3 m off the left side, its centre 3.7 m away behind the robot, and a lamp post
+    # whose centre is nearer (1.6 m ahead) but 0.75 m from the bumper: the wall is nearest the body.
+    lamp = Obstacle(kind="lamp", shape="cylinder", x=1.6, y=0.0, yaw=0.0, size=(0.1, 0.1, 4.0),
+                    color=(0.5, 0.5, 0.5))
+    wall = box(-3.5, HALF_WIDTH + 0.3 + 0.1, 8.0, 0.2)
+    pose = np.array([0.0, 0.0, 0.0])
+    assert np.hypot(wall.x, wall.y) > np.hypot(lamp.x, lamp.y)
+    assert study.nearest_kind(scene(lamp, wall), pose) == "wall"
+    assert study.nearest_kind(scene(lamp), pose) == "lamp"
+    assert study.nearest_kind(scene(), np.array([0.0, 0.0, 0.0])) == "none within 3 m"

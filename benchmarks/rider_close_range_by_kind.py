@@ -22,26 +22,21 @@ import numpy as np
 import torch
 
 from rider_bench.methods.rider.checkpoint import load_checkpoint
-from rider_bench.methods.rider.data import POSE_KEY, Collector, NearMissPolicy, NoisyExpertPolicy
-from rider_bench.methods.rider.diagnostics import episode_latents
-from rider_bench.methods.rider.heads import FRONT_SECTORS
-from rider_bench.rewards import FINAL_WEIGHTS
-from rider_bench.sim.danger import BODY_CLEARANCE, footprint_points, point_gaps
-
-BODY_POINTS, _ = footprint_points()  # the footprint's edge, robot frame
+from rider_bench.methods.rider.data import POSE_KEY
+from rider_bench.methods.rider.diagnostics import eval_episodes, front_clearance_read
+from rider_bench.sim.danger import BODY_CLEARANCE, body_gaps
+from rider_bench.sim.obstacles import ObstacleSet
+from rider_bench.sim.terrain import TerrainGrid
 
 
 def nearest_kind(obstacles, pose: np.ndarray, radius: float = 3.0) -> str:
     """The kind of the obstacle whose footprint comes closest to the body at `pose` (x, y, yaw)."""
     x, y, yaw = (float(v) for v in pose)
     idx = obstacles.near(x, y, radius)
-    idx = idx[obstacles.height[idx] > BODY_CLEARANCE]
+    idx = idx[obstacles.height[idx] > BODY_CLEARANCE]  # lower ones pass under the body
     if idx.size == 0:
-        return "none within 3 m"
-    c, s = np.cos(yaw), np.sin(yaw)
-    world = BODY_POINTS @ np.array([[c, s], [-s, c]]) + (x, y)
-    gaps = point_gaps(obstacles, world, idx).min(axis=0)
-    return obstacles.items[int(idx[gaps.argmin()])].kind
+        return f"none within {radius:g} m"
+    return obstacles.items[int(idx[body_gaps(obstacles, x, y, yaw, idx).argmin()])].kind
 
 
 def main() -> None:
@@ -59,27 +54,18 @@ def main() -> None:
     torch.set_num_threads(1)
     nets = load_checkpoint(args.checkpoint)
     cfg = nets.cfg
-    rng = np.random.default_rng(args.seed)
     world = load_world(args.world, section="eval")
-    collector = Collector(world, cfg, 60.0, rng)
-    obstacles = collector.episode.obstacles
-    max_frames = int(args.seconds * cfg.model_hz)
-    episodes = [collector.collect(NoisyExpertPolicy(world, rng), max_frames, FINAL_WEIGHTS)
-                for _ in range(args.episodes)]
-    rammer = NearMissPolicy(obstacles, rng, reactions=("none",))
-    episodes += [collector.collect(rammer, max_frames, FINAL_WEIGHTS) for _ in range(args.crashes)]
-    collector.close()
+    drives, crashes = eval_episodes(world, cfg, args.episodes, args.crashes, int(args.seconds * cfg.model_hz),
+                                    np.random.default_rng(args.seed))
+    episodes = drives + crashes
+    obstacles = ObstacleSet(world.obstacles, TerrainGrid(world))  # the truth the labels were cast on
     errors: dict[str, list[float]] = defaultdict(list)
-    with torch.no_grad():
-        for rec in episodes:
-            if rec.length < 1:
-                continue
-            z = episode_latents(nets, rec)
-            heads = nets.model.state_heads(z)
-            pred = (heads.clearance[:, FRONT_SECTORS] * cfg.clearance_cap).min(1).values.numpy()
-            true = np.minimum(rec.arrays["clearance"][:, FRONT_SECTORS], cfg.clearance_cap).min(1)
-            for t in np.flatnonzero(true < args.near):
-                errors[nearest_kind(obstacles, rec.arrays[POSE_KEY][t])].append(float(pred[t] - true[t]))
+    for rec in episodes:
+        if rec.length < 1:
+            continue
+        true, read = front_clearance_read(nets, rec)
+        for t in np.flatnonzero(true < args.near):
+            errors[nearest_kind(obstacles, rec.arrays[POSE_KEY][t])].append(float(read[t] - true[t]))
     print(f"{args.checkpoint}: {args.world} eval, {len(episodes)} episodes, frames with true front "
           f"clearance under {args.near} m, by the nearest obstacle's kind")
     for kind, err in sorted(errors.items(), key=lambda kv: -len(kv[1])):

@@ -41,12 +41,11 @@ from rider_map_oracle import fine_map_stops, held_point_stops, held_stops  # noq
 
 from rider_bench.methods.rider.behavior import scale_action  # noqa: E402
 from rider_bench.methods.rider.checkpoint import load_checkpoint  # noqa: E402
-from rider_bench.methods.rider.data import Collector, NearMissPolicy, NoisyExpertPolicy  # noqa: E402
+from rider_bench.methods.rider.diagnostics import eval_episodes  # noqa: E402
 from rider_bench.methods.rider.encoder import TALL_CELL  # noqa: E402
 from rider_bench.methods.rider.features import encoder_inputs  # noqa: E402
 from rider_bench.methods.rider.free_space import PointMap  # noqa: E402
 from rider_bench.methods.rider.rehearsal import SweptClearance  # noqa: E402
-from rider_bench.rewards import FINAL_WEIGHTS  # noqa: E402
 from rider_bench.worlds.generate import load_world  # noqa: E402
 
 
@@ -110,14 +109,9 @@ def main() -> None:
     nets = load_checkpoint(args.checkpoint)
     cfg = dataclasses.replace(nets.cfg, swept_contact_margin=args.margin)
     rng = np.random.default_rng(args.seed)
-    world = load_world("urban", section="eval")
-    collector = Collector(world, cfg, 60.0, rng)
-    max_frames = int(args.seconds * cfg.model_hz)
-    policy = NoisyExpertPolicy(world, rng)
-    recs = [collector.collect(policy, max_frames, FINAL_WEIGHTS) for _ in range(args.episodes)]
-    rammer = NearMissPolicy(collector.episode.obstacles, rng, reactions=("none",))
-    recs += [collector.collect(rammer, max_frames, FINAL_WEIGHTS) for _ in range(args.crashes)]
-    collector.close()
+    drives, crashes = eval_episodes(load_world("urban", section="eval"), cfg, args.episodes, args.crashes,
+                                    int(args.seconds * cfg.model_hz), rng)
+    recs = drives + crashes
     horizon_s = cfg.horizon / cfg.model_hz
     maps = [m for m in MAPS if nets.cfg.sweep_head or m != "head, sweeps"]
     counts = {m: {"hit": 0, "missed": 0, "free": 0, "stopped": 0, "near_free": 0, "near_stopped": 0}

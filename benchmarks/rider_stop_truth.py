@@ -27,7 +27,12 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from rider_map_oracle import fine_map_stops  # noqa: E402
 
 from rider_bench.methods.rider.config import RiderConfig  # noqa: E402
-from rider_bench.sim.danger import sweep_angles, sweep_clearance, time_to_collision, wedge_clearance  # noqa: E402
+from rider_bench.sim.danger import (  # noqa: E402
+    sectors_of_sweeps,
+    sweep_angles,
+    sweep_clearance,
+    time_to_collision,
+)
 from rider_bench.sim.obstacles import ObstacleSet  # noqa: E402
 from rider_bench.sim.terrain import TerrainGrid  # noqa: E402
 from rider_bench.store import Store, parse_path  # noqa: E402
@@ -59,9 +64,11 @@ def main() -> None:
         trials = store.trials(world=args.world, section="eval", planners=[args.planner])
     if trials.empty:
         parser.error(f"no eval trials of {args.planner} on {args.world} in {args.db}")
+    cfg = RiderConfig(swept_contact_margin=args.map_margin or 0.0, sweep_head=True, swept_map="sweeps")
     for trial in trials.itertuples():
         x, y, yaw = end_pose(parse_path(trial.path))
-        clearance = wedge_clearance(obstacles, x, y, yaw)
+        sweeps = sweep_clearance(obstacles, x, y, yaw, sweep_angles(), cfg.clearance_cap)
+        clearance = sectors_of_sweeps(sweeps)  # `wedge_clearance`, from the sweeps cast once
         ttc = {f"{v}/{w:+}": round(time_to_collision(obstacles, x, y, yaw, v, w, 3.0), 2)
                for v, w in COMMANDS}
         print(f"trial {trial.trial_index}: {trial.reason} after {trial.distance:.1f} m at "
@@ -70,8 +77,6 @@ def main() -> None:
               np.round(clearance, 2).tolist())
         print(f"  true time to collision (s) of v m/s / omega rad/s: {ttc}")
         if args.map_margin is not None:
-            cfg = RiderConfig(swept_contact_margin=args.map_margin, sweep_head=True, swept_map="sweeps")
-            sweeps = sweep_clearance(obstacles, x, y, yaw, sweep_angles(), cfg.clearance_cap)
             stops = fine_map_stops(sweeps, cfg, COMMANDS)
             print(f"  stopped by the sweeps map of the true sweeps (margin {args.map_margin} m): "
                   f"{[f'{v}/{w:+}' for (v, w), stop in zip(COMMANDS, stops, strict=True) if stop]}")

@@ -36,11 +36,11 @@ from _rider_run import checkpoint_and_episodes  # noqa: E402
 
 from rider_bench.methods.rider.checkpoint import save_checkpoint  # noqa: E402
 from rider_bench.methods.rider.collection import load_episode  # noqa: E402
-from rider_bench.methods.rider.data import POSE_KEY, Collector, NearMissPolicy, NoisyExpertPolicy  # noqa: E402
-from rider_bench.methods.rider.diagnostics import episode_latents, r_squared  # noqa: E402
+from rider_bench.methods.rider.data import POSE_KEY  # noqa: E402
+from rider_bench.methods.rider.diagnostics import episode_latents, eval_episodes, r_squared  # noqa: E402
 from rider_bench.methods.rider.heads import N_SWEEPS, OBSTACLE_REWARD_FLOOR  # noqa: E402
 from rider_bench.methods.rider.latent import mlp  # noqa: E402
-from rider_bench.rewards import FINAL_WEIGHTS, reward_terms  # noqa: E402
+from rider_bench.rewards import reward_terms  # noqa: E402
 from rider_bench.sim.danger import footprint_distances  # noqa: E402
 from rider_bench.sim.obstacles import ObstacleSet  # noqa: E402
 from rider_bench.sim.terrain import TerrainGrid  # noqa: E402
@@ -133,15 +133,9 @@ def main() -> None:
             pred = -F.softplus(nets.model.heads.obstacle(z)).squeeze(1).numpy()
         print(json.dumps({"obstacle_head_d_min": args.d_min_body, "frames_with_r_obs": int((r_obs < 0).sum()),
                           "r2_replay": round(r_squared(pred, r_obs.numpy()), 3)}))
-    rng = np.random.default_rng(7)
-    world = load_world("urban", section="eval")
-    collector = Collector(world, cfg, 60.0, rng)
-    frames = int(25 * cfg.model_hz)
-    policy = NoisyExpertPolicy(world, rng)
-    recs = [collector.collect(policy, frames, FINAL_WEIGHTS) for _ in range(args.eval_episodes)]
-    rammer = NearMissPolicy(collector.episode.obstacles, rng, reactions=("none",))
-    recs += [collector.collect(rammer, frames, FINAL_WEIGHTS) for _ in range(args.eval_crashes)]
-    collector.close()
+    drives, crashes = eval_episodes(load_world("urban", section="eval"), cfg, args.eval_episodes,
+                                    args.eval_crashes, int(25 * cfg.model_hz), np.random.default_rng(7))
+    recs = drives + crashes
     print(json.dumps({"urban_eval": report(nets, *latents_and_sweeps(nets, recs))}))
     save_checkpoint(nets, args.out)
     print(f"saved {args.out}")

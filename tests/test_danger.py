@@ -132,4 +132,4 @@ def test_the_close_range_study_names_the_obstacle_nearest_the_body_not_the_neare
     assert np.hypot(wall.x, wall.y) > np.hypot(lamp.x, lamp.y)
     assert study.nearest_kind(scene(lamp, wall), pose) == "wall"
     assert study.nearest_kind(scene(lamp), pose) == "lamp"
-    assert study.nearest_kind(scene(), np.array([0.0, 0.0, 0.0])) == "none within 3 m"
+    assert study.nearest_kind(scene(), pose) == "none within 3 m"

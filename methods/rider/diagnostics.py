@@ -134,17 +134,38 @@ def nearest_depth_above_horizon(depth: np.ndarray) -> np.ndarray:
 
 
 @torch.no_grad()
+def front_clearance_read(nets: RiderNetworks, rec: EpisodeRecord) -> tuple[np.ndarray, np.ndarray]:
+    """(true, read) front clearance (m, the nearest of the three front sectors) of every frame of
+    a recorded episode: the label, and the clearance head on the episode's posterior latents."""
+    cap = nets.cfg.clearance_cap
+    z = episode_latents(nets, rec)
+    read = (nets.model.state_heads(z).clearance[:, FRONT_SECTORS] * cap).min(1).values.numpy()
+    return np.minimum(rec.arrays["clearance"][:, FRONT_SECTORS], cap).min(1), read
+
+
+def eval_episodes(world, cfg: RiderConfig, episodes: int, crashes: int, max_frames: int,
+                  rng: np.random.Generator) -> tuple[list[EpisodeRecord], list[EpisodeRecord]]:
+    """The diagnostics' episodes on `world`: the noisy expert's drives, then the near-miss
+    controller's runs at obstacles without reacting (the crashes)."""
+    collector = Collector(world, cfg, 60.0, rng)
+    policy = NoisyExpertPolicy(world, rng)
+    drives = [collector.collect(policy, max_frames, FINAL_WEIGHTS) for _ in range(episodes)]
+    rammer = NearMissPolicy(collector.episode.obstacles, rng, reactions=("none",))
+    runs = [collector.collect(rammer, max_frames, FINAL_WEIGHTS) for _ in range(crashes)]
+    collector.close()
+    return drives, runs
+
+
 def close_range_report(nets: RiderNetworks, episodes: list[EpisodeRecord]) -> list[dict]:
     """`close_range_bins` of the heads' front clearance (the nearest of the three front sectors)
     over every frame of `episodes`."""
-    cfg, front = nets.cfg, FRONT_SECTORS
     true, pred, depth_min = [], [], []
     for rec in episodes:
         if rec.length < 1:
             continue
-        z = episode_latents(nets, rec)
-        pred.append((nets.model.state_heads(z).clearance[:, front] * cfg.clearance_cap).min(1).values.numpy())
-        true.append(np.minimum(rec.arrays["clearance"][:, front], cfg.clearance_cap).min(1))
+        label, read = front_clearance_read(nets, rec)
+        true.append(label)
+        pred.append(read)
         depth_min.append(nearest_depth_above_horizon(rec.arrays["depth"]))
     if not true:
         return []
@@ -319,13 +340,8 @@ def main(argv: list[str] | None = None) -> None:
     nets = load_checkpoint(args.checkpoint)
     rng = np.random.default_rng(args.seed)
     world = load_world(args.world, section=args.section)
-    collector = Collector(world, nets.cfg, 60.0, rng)
-    policy = NoisyExpertPolicy(world, rng)
-    max_frames = int(args.seconds * nets.cfg.model_hz)
-    episodes = [collector.collect(policy, max_frames, FINAL_WEIGHTS) for _ in range(args.episodes)]
-    rammer = NearMissPolicy(collector.episode.obstacles, rng, reactions=("none",))
-    crashes = [collector.collect(rammer, max_frames, FINAL_WEIGHTS) for _ in range(args.crashes)]
-    collector.close()
+    episodes, crashes = eval_episodes(world, nets.cfg, args.episodes, args.crashes,
+                                      int(args.seconds * nets.cfg.model_hz), rng)
     report = {"checkpoint": args.checkpoint, "world": args.world, "section": args.section,
               "episodes": [{"frames": e.length, "reason": e.reason} for e in episodes],
               "training": nets.meta, **model_report(nets, episodes),

@@ -63,8 +63,13 @@ def footprint_distances(obstacles: ObstacleSet, x: float, y: float, yaw: float,
     idx = obstacles.near(x, y, radius + HALF_LENGTH + HALF_WIDTH)
     if idx.size == 0:
         return np.zeros(0)
-    gaps = point_gaps(obstacles, _to_world(_POINTS, x, y, yaw), idx).min(axis=0)
+    gaps = body_gaps(obstacles, x, y, yaw, idx)
     return gaps[gaps <= radius]
+
+
+def body_gaps(obstacles: ObstacleSet, x: float, y: float, yaw: float, idx: np.ndarray) -> np.ndarray:
+    """(k,) gap (m) between the body rectangle at (x, y, yaw) and each obstacle in `idx`."""
+    return point_gaps(obstacles, _to_world(_POINTS, x, y, yaw), idx).min(axis=0)
 
 
 def point_gaps(obstacles: ObstacleSet, points: np.ndarray, idx: np.ndarray) -> np.ndarray:

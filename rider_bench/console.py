@@ -87,6 +87,25 @@ class ProgressView:
         self._refresh(advance=1)
 
 
+class PipedStatus:
+    """A plain status line every `every_minutes` when output goes to a file, not a terminal.
+
+    A rich bar draws nothing until it stops when its console is not a terminal, so a two-hour
+    training started with `nohup ... > train.log` would print nothing for two hours; with this
+    the log shows where it is. On a terminal it prints nothing (the bar shows it)."""
+
+    def __init__(self, console, label: str, every_minutes: float = 5.0) -> None:
+        self.console, self.label, self.every = console, label, every_minutes
+        self.next_minute = 0.0
+
+    def __call__(self, minutes: float, status: str) -> None:
+        if self.console.is_terminal or minutes < self.next_minute:
+            return
+        self.console.print(f"{self.label} {minutes:.1f} min: {status}", markup=False, highlight=False)
+        self.console.file.flush()
+        self.next_minute = (minutes // self.every + 1) * self.every
+
+
 def summary_table(summary: RunSummary) -> Table:
     """A rich Table of the run: per planner (and world, for a run over several), trials, outcomes
     and DT/TT over successes; a world's variants count together."""

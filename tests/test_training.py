@@ -102,3 +102,24 @@ def test_the_readme_trainer_snippet_installs_and_trains(tmp_path, monkeypatch):
     finally:
         sys.modules.pop("my_pkg.training", None)
         sys.modules.pop("my_pkg", None)
+
+
+def test_a_training_piped_to_a_file_reports_every_few_minutes_and_a_terminal_gets_only_the_bar():
+    import io
+
+    from rich.console import Console
+
+    from rider_bench.console import PipedStatus
+
+    to_file = Console(file=io.StringIO(), force_terminal=False, width=200)
+    status = PipedStatus(to_file, "rider", every_minutes=5.0)
+    for minute, text in [(0.1, "round 1"), (1.0, "round 2"), (5.2, "round 30"), (9.9, "round 50"),
+                         (10.0, "round 51"), (31.0, "round 99")]:
+        status(minute, text)
+    lines = to_file.file.getvalue().splitlines()
+    assert lines == ["rider 0.1 min: round 1", "rider 5.2 min: round 30", "rider 10.0 min: round 51",
+                     "rider 31.0 min: round 99"]
+
+    on_terminal = Console(file=io.StringIO(), force_terminal=True)
+    PipedStatus(on_terminal, "rider")(0.0, "round 1")
+    assert on_terminal.file.getvalue() == ""

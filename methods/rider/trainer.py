@@ -20,6 +20,7 @@ import numpy as np
 import torch
 from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 
+from rider_bench.console import PipedStatus
 from rider_bench.errors import UserError
 from rider_bench.planner import Action, Observation, Task
 from rider_bench.rewards import FINAL_WEIGHTS, curriculum_weights
@@ -269,6 +270,7 @@ def train(world: str | World = "urban", section: str = "train", budget: str = "f
     behavior_minute = done_before.get("behavior_start_minute")
     bar = Progress(TextColumn("[bold]rider[/] {task.description}"), BarColumn(), TimeElapsedColumn(),
                    disable=not progress)
+    piped = PipedStatus(bar.console, "rider") if progress else None
     append = resume is not None and log_path.is_file()
     try:
         with open(log_path, "a" if append else "w", newline="") as log_file, bar:
@@ -330,6 +332,8 @@ def train(world: str | World = "urban", section: str = "train", budget: str = "f
                     time.sleep(2.0)
                 bar.update(task_id, completed=min(minutes * 60.0, plan.max_minutes * 60.0),
                            description=status)
+                if piped is not None:
+                    piped(minutes, status)
                 if minutes >= plan.max_minutes:
                     break
     finally:

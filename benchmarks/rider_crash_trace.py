@@ -9,8 +9,11 @@ clearance head's) and r_obs (true, and the obstacle head's); then the model's im
 return of the command taken and of braking / swerving held from there (`diagnostics.command_returns`,
 as `collision_foresight` scores them).
 
+With --ensemble it drives `rider-ensemble` instead and prints, per frame, each member's
+imagined return (`ensemble.member_returns`) and which member drove.
+
 Run: .venv/bin/python benchmarks/rider_crash_trace.py [--checkpoint methods/checkpoints/rider.pt]
-         [--section train] [--seconds 200] [--frames 12]
+         [--section train] [--seconds 200] [--frames 12] [--ensemble]
 """
 
 from __future__ import annotations
@@ -21,6 +24,7 @@ import torch
 
 from rider_bench.methods.rider.behavior import scale_action
 from rider_bench.methods.rider.diagnostics import command_returns, episode_latents
+from rider_bench.methods.rider.ensemble import RiderEnsemblePlanner, member_returns
 from rider_bench.methods.rider.heads import FRONT_SECTORS
 from rider_bench.methods.rider.stop_diagnosis import drive
 from rider_bench.rewards import FINAL_WEIGHTS
@@ -33,9 +37,12 @@ def main() -> None:
     parser.add_argument("--section", default="train", choices=["train", "eval"])
     parser.add_argument("--seconds", type=float, default=200.0)
     parser.add_argument("--frames", type=int, default=12)
+    parser.add_argument("--ensemble", action="store_true",
+                        help="drive rider-ensemble; print its members' scores")
     args = parser.parse_args()
     torch.set_num_threads(1)
-    planner, rec = drive(args.world, args.seconds, args.checkpoint, False, args.section)
+    planner, rec = drive(args.world, args.seconds, args.checkpoint, False, args.section,
+                         RiderEnsemblePlanner if args.ensemble else None)
     cfg, nets = planner.cfg, planner.nets
     print(f"{rec.reason} after {rec.progress:.1f} m of route progress, {rec.length} frames")
     z = episode_latents(nets, rec)
@@ -57,6 +64,23 @@ def main() -> None:
         value = command_returns(nets, z[t:t + 1], waypoint[t:t + 1], action[t:t + 1], FINAL_WEIGHTS)
         scores = ", ".join(f"{name} {v:+.1f}" for name, v in value.items())
         print(f"t-{rec.length - 1 - t:<2d} imagined 2-s return held: {scores}")
+    if args.ensemble:
+        members = nets.members()
+        for t in range(max(0, rec.length - args.frames), rec.length):
+            # the members' scores as the planner ranked them at this frame: the member that drove
+            # is their argmax
+            member = member_returns(nets.model, members, z[t:t + 1], waypoint[t:t + 1], cfg)
+            print(f"t-{rec.length - 1 - t:<2d} members' imagined returns "
+                  + ", ".join(f"{v:+.1f}" for v in member.tolist()) + f" -> member {int(member.argmax())}")
+        # over the whole drive: how often each member drove, and the spread of their scores
+        chosen, spread = [], []
+        for t in range(rec.length):
+            member = member_returns(nets.model, members, z[t:t + 1], waypoint[t:t + 1], cfg)
+            chosen.append(int(member.argmax()))
+            spread.append(float(member.max() - member.min()))
+        shares = torch.bincount(torch.tensor(chosen), minlength=len(members)).float() / rec.length
+        print("members' share of frames driven " + ", ".join(f"{s:.0%}" for s in shares.tolist())
+              + f"; best-minus-worst score median {float(torch.tensor(spread).median()):.2f}")
 
 
 if __name__ == "__main__":

@@ -293,6 +293,7 @@ def latency(
     none_per_frame: int = typer.Option(2, "--none-per-frame", min=0,
                                        help="act(None) calls after each frame (2 = 45 Hz control at 15 Hz)."),
     as_json: bool = typer.Option(False, "--json", help="Print JSON instead of a table."),
+    checkpoint: str | None = typer.Option(None, "--checkpoint", help="Weights for the (single) planner."),
 ) -> None:
     """Measure act() rate with and without a sensor frame, one thread, on real observations."""
     from rider_bench.latency import latency_table, measure_latency
@@ -301,9 +302,14 @@ def latency(
     names = _split_names(planners)
     if not names:
         raise UserError("--planners is empty")
+    if checkpoint is not None and len(names) != 1:
+        raise UserError("--checkpoint needs exactly one planner")
+    if checkpoint is not None and not Path(checkpoint).is_file():
+        raise UserError(f"checkpoint not found: {checkpoint}")
     for name in names:
         resolve(name)  # unknown names fail here, before the frames are recorded
-    results = measure_latency(names, world=world, n_frames=frames, none_per_frame=none_per_frame)
+    results = measure_latency(names, world=world, n_frames=frames, none_per_frame=none_per_frame,
+                              checkpoint=checkpoint)
     if as_json:
         typer.echo(json.dumps([r.to_dict() for r in results], indent=2))
     else:

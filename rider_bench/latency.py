@@ -65,7 +65,7 @@ def record_frames(world: str = "urban", section: str = "eval", n_frames: int = 4
 
 
 def measure_planner(name: str, task: Task, frames: list[Observation], none_per_frame: int = 2,
-                    warmup: int = 3, seed: int = 0) -> LatencyResult:
+                    warmup: int = 3, seed: int = 0, checkpoint: str | None = None) -> LatencyResult:
     """Time one planner on the recorded frames. A planner that fails is reported, not raised."""
     import torch
 
@@ -76,7 +76,7 @@ def measure_planner(name: str, task: Task, frames: list[Observation], none_per_f
     none_cpu: list[float] = []
     error = None
     try:
-        planner = load_planner(name)
+        planner = load_planner(name, checkpoint)
         # Between frames the planner acts on its own, as at control = (none_per_frame + 1) x obs rate.
         planner.reset(replace(task, control_hz=task.obs_hz * (none_per_frame + 1)), seed)
         for i, frame in enumerate(frames):
@@ -107,10 +107,11 @@ def measure_planner(name: str, task: Task, frames: list[Observation], none_per_f
 
 
 def measure_latency(planners: list[str], world: str = "urban", section: str = "eval", n_frames: int = 40,
-                    none_per_frame: int = 2, seed: int = 0) -> list[LatencyResult]:
+                    none_per_frame: int = 2, seed: int = 0,
+                    checkpoint: str | None = None) -> list[LatencyResult]:
     task, frames = record_frames(world, section, n_frames=n_frames, seed=seed)
-    return [measure_planner(name, task, frames, none_per_frame=none_per_frame, seed=seed)
-            for name in planners]
+    return [measure_planner(name, task, frames, none_per_frame=none_per_frame, seed=seed,
+                            checkpoint=checkpoint) for name in planners]
 
 
 def latency_table(results: list[LatencyResult]):

@@ -116,6 +116,8 @@ def test_malformed_world_toml(tmp_path, bad_spec, pattern, replacement, fragment
     (["train", "rider", "--budget", "quick", "--set", "ttc_band_balanced=0.5"], "takes a bool"),
     (["train", "rider", "--budget", "quick", "--set", "actor_gradient=\"magic\""], "actor_gradient"),
     (["latency", "--planners", "warp-drive"], "unknown planner"),
+    (["latency", "--planners", "rider,mppi-s", "--checkpoint", "README.md"], "exactly one planner"),
+    (["latency", "--planners", "rider", "--checkpoint", "missing.pt"], "not found"),
     (["show", "--world", "atlantis"], "unknown world"),
     (["table", "--format", "docx"], "--format"),
     (["nonsense-command"], "nonsense-command"),

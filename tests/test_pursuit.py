@@ -60,5 +60,8 @@ def test_latency_counts_frames_and_none_calls():
     assert result.error is None
     assert (result.frames, result.nones) == (5, 10)
     assert result.ms_frame_p50 > 0 and result.hz_frame > 0
+    # weights that are not the planner's are its error, reported like any other
+    wrong = measure_planner("rider", TASK, frames, checkpoint="README.md")
+    assert wrong.error is not None and wrong.frames == 0
     broken = measure_planner("faulty_planners:RaiseInAct", TASK, frames)
     assert "boom in act" in broken.error and broken.frames == 0

@@ -240,6 +240,9 @@ class ToyUnicycle:
     def time_to_collision(self, z, action):  # nothing to hit: every arc is free to the cap
         return torch.ones(z.shape[:-1])
 
+    def sweep_clearance(self, z):  # and every footprint sweep
+        return torch.ones(*z.shape[:-1], 24)
+
 
 @pytest.mark.parametrize("estimator", ["reinforce", "dynamics"])
 def test_imagined_returns_rise_with_actor_critic_on_toy_model(estimator):
@@ -278,7 +281,7 @@ def test_imagined_returns_rise_with_actor_critic_on_toy_model(estimator):
 
 
 @pytest.mark.slow
-def test_quick_training_gives_a_checkpoint_that_completes_a_trial(tmp_path):
+def test_quick_training_gives_a_checkpoint_that_completes_a_trial(tmp_path, monkeypatch):
     from rider_bench.methods.rider.planner import RiderPlanner
     from rider_bench.methods.rider.trainer import train
     from rider_bench.sim.episode import run_trial
@@ -294,7 +297,7 @@ def test_quick_training_gives_a_checkpoint_that_completes_a_trial(tmp_path):
     log = (tmp_path / "rider_log.csv").read_text().splitlines()
     assert log[0].startswith("episode,episode_reward,critic_value,critic_loss,kl_loss,actor_loss")
     assert len(log) >= 2
-    from rider_bench.methods.rider.checkpoint import load_checkpoint
+    from rider_bench.methods.rider.checkpoint import load_checkpoint, save_checkpoint
 
     meta = load_checkpoint(ckpt).meta
     assert meta["final_dynamics_updates"] == 10 and meta["final_behavior_updates"] == 6  # both final fits ran
@@ -305,6 +308,26 @@ def test_quick_training_gives_a_checkpoint_that_completes_a_trial(tmp_path):
     assert result.reason not in ("planner_error", "planner_timeout"), result.error
     # It acts on every 15 Hz tick until the trial ends (the goal or the 4 s limit).
     assert result.n_acts >= int(result.time * 15) - 1 and result.n_frames >= result.n_acts - 1
+
+    # B_w's members: the final actor refitted with two seeds, no longer the same network
+    nets = load_checkpoint(ckpt)
+    assert meta["behavior_members"] == 2 and len(nets.members()) == 2
+    (a0, _), (a1, _) = nets.members()
+    assert any(not torch.equal(a0.state_dict()[k], a1.state_dict()[k]) for k in a0.state_dict())
+    # A run whose budget is spent, resumed, collects and fits no more: it goes to the stage it had
+    # not done (the members, as for a run that finished before they existed), which needs the
+    # replay that only a background-collected run keeps.
+    nets.ensemble, nets.meta = [], {**{k: v for k, v in meta.items() if k != "behavior_members"},
+                                     "rounds": 1, "wall_minutes": 2.0}
+    older = save_checkpoint(nets, tmp_path / "older.pt")
+
+    def no_collection(*args, **kwargs):
+        raise AssertionError("a spent run collected an episode")
+
+    monkeypatch.setattr("rider_bench.methods.rider.trainer.Collector.collect", no_collection)
+    with pytest.raises(UserError, match="replay is empty"):
+        train(world=flat_world(route_length=30.0, obstacles=(tree,)), budget="quick",
+              out=tmp_path / "resumed.pt", progress=False, resume=older)
 
 
 def test_bad_checkpoint_is_one_line_user_error(tmp_path):

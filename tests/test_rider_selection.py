@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import torch
 
@@ -12,7 +13,11 @@ from rider_bench.methods.rider.heads import HeadOutputs
 from rider_bench.methods.rider.rehearsal import SweptClearance, swept_contact
 from rider_bench.methods.rider.selection import HOLDS, candidate_plans, score_plans
 
-CFG = RiderConfig(latent_dim=4, actor_hidden=16, critic_hidden=16)
+# The rehearsal switches off (the continuation head read, no start map), as before they became the
+# defaults on 20 Dec; each test turns on the one it measures.
+SWITCHES_OFF = {"continuation_head_in_rehearsal": True, "swept_contact_margin": 0.0, "swept_map": "bearing",
+                "sweep_head": False}
+CFG = RiderConfig(latent_dim=4, actor_hidden=16, critic_hidden=16, **SWITCHES_OFF)
 
 
 class WallAhead:
@@ -117,7 +122,7 @@ def test_the_arc_time_to_collision_makes_driving_into_a_wall_a_failure_the_conti
     near_wall, waypoint = torch.tensor([[2.0, 0, 0, 0]]), torch.tensor([[30.0, 0.0]])
     with_danger = score_plans(model, actor, zero_critic, near_wall, waypoint, commands, holds, CFG)
     assert with_danger[1] > with_danger[0]  # 2 m from the wall, stopping beats full speed
-    off = RiderConfig(latent_dim=4, actor_hidden=16, critic_hidden=16, arc_danger_time=0.0)
+    off = replace(CFG, arc_danger_time=0.0)
     without = score_plans(model, actor, zero_critic, near_wall, waypoint, commands, holds, off)
     assert without[0] > without[1]  # the continuation head alone sends it on
 
@@ -138,8 +143,7 @@ def test_without_the_continuation_head_in_rehearsals_only_the_arc_danger_fails_a
     holds = torch.tensor([CFG.horizon, CFG.horizon])
     open_ground, waypoint = torch.tensor([[40.0, 0, 0, 0]]), torch.tensor([[30.0, 0.0]])
     with_head = score_plans(model, actor, zero_critic, open_ground, waypoint, commands, holds, CFG)
-    without_cfg = RiderConfig(latent_dim=4, actor_hidden=16, critic_hidden=16,
-                              continuation_head_in_rehearsal=False)
+    without_cfg = replace(CFG, continuation_head_in_rehearsal=False)
     without = score_plans(model, actor, zero_critic, open_ground, waypoint, commands, holds, without_cfg)
     # the head's failure costs every command alike, so both lose; without it the full-speed plan
     # earns its progress and nothing fails (the wall is 13 s away, past the arc danger)
@@ -151,7 +155,7 @@ def test_without_the_continuation_head_in_rehearsals_only_the_arc_danger_fails_a
 
 
 def test_the_start_frames_clearance_counts_as_contact_once_the_imagined_travel_reaches_it():
-    cfg = RiderConfig(latent_dim=4, actor_hidden=16, critic_hidden=16, swept_contact_margin=0.5)
+    cfg = replace(CFG, swept_contact_margin=0.5)
     free = torch.full((1, 8), cfg.clearance_cap)
     free[0, 0] = 2.0  # something 2 m ahead of the footprint; every other sector free to the cap
     ahead = lambda x: float(swept_contact(free, torch.tensor([[x, 0.0]]), cfg)[0])  # noqa: E731
@@ -186,6 +190,6 @@ def test_with_the_swept_clearance_a_wall_the_start_frame_saw_stops_a_model_that_
     near_wall, waypoint = torch.tensor([[2.0, 0, 0, 0]]), torch.tensor([[30.0, 0.0]])
     off = score_plans(Forgetful(CFG), Actor(CFG), zero_critic, near_wall, waypoint, commands, holds, CFG)
     assert off[0] > off[1]  # nothing in the model remembers the wall: full speed looks best
-    cfg = RiderConfig(latent_dim=4, actor_hidden=16, critic_hidden=16, swept_contact_margin=0.5)
+    cfg = replace(CFG, swept_contact_margin=0.5)
     on = score_plans(Forgetful(cfg), Actor(cfg), zero_critic, near_wall, waypoint, commands, holds, cfg)
     assert on[1] > on[0]

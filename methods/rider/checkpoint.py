@@ -26,6 +26,13 @@ class RiderNetworks:
     actor: Actor
     critic: Critic
     meta: dict = field(default_factory=dict)  # what the training did (budget, episodes, steps, minutes)
+    # Further (actor, critic) pairs fitted on the same frozen world model (`rider-ensemble`); the
+    # pair above is the first member. Empty for a single-actor checkpoint.
+    ensemble: list[tuple[Actor, Critic]] = field(default_factory=list)
+
+    def members(self) -> list[tuple[Actor, Critic]]:
+        """Every behaviour learner of the checkpoint, the primary one first."""
+        return [(self.actor, self.critic), *self.ensemble]
 
     @classmethod
     def create(cls, cfg: RiderConfig, seed: int = 0) -> RiderNetworks:
@@ -49,6 +56,8 @@ def save_checkpoint(nets: RiderNetworks, path: Path) -> Path:
         "critic": nets.critic.state_dict(),
         "meta": nets.meta,
     }
+    if nets.ensemble:  # absent for one actor: such a checkpoint stays byte-for-byte what it was
+        payload["ensemble"] = [{"actor": a.state_dict(), "critic": c.state_dict()} for a, c in nets.ensemble]
     tmp = path.with_name(path.name + ".tmp")
     torch.save(payload, tmp)
     os.replace(tmp, path)  # atomic: a killed run never leaves a half-written checkpoint
@@ -76,10 +85,15 @@ def load_checkpoint(path: str | Path) -> RiderNetworks:
         nets.model.heads.load_state_dict(payload["heads"])
         nets.actor.load_state_dict(payload["actor"])
         nets.critic.load_state_dict(payload["critic"])
+        for saved in payload.get("ensemble", []):
+            actor, critic = Actor(cfg), Critic(cfg)
+            actor.load_state_dict(saved["actor"])
+            critic.load_state_dict(saved["critic"])
+            nets.ensemble.append((actor, critic))
     except (RuntimeError, KeyError) as exc:
         first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
         raise UserError(f"RIDER checkpoint {path} does not match the networks: {first[:160]}") from None
     nets.meta = dict(payload.get("meta", {}))
-    for module in (nets.model, nets.actor, nets.critic):
+    for module in (nets.model, *(m for pair in nets.members() for m in pair)):
         module.eval()
     return nets

@@ -1,7 +1,8 @@
 """RiderPlanner: execution as the paper's section III-B describes.
 
 z comes from T_u when a frame arrives and from D_v between frames; the waypoint g is moved
-by the motion head between frames; the action is the actor's mean (deterministic). The model
+by the motion head between frames; the action is the actor's mean (deterministic), or, for a
+checkpoint whose B_w has several members (`Budget.behavior_members`), the mean of their means. The model
 advances one D_v step per model period (1 / cfg.model_hz), so the planner can act
 faster than frames arrive and faster than it was trained (e.g. 45 Hz with frames at 8-10 Hz).
 """
@@ -62,11 +63,14 @@ class RiderPlanner:
         return min(task.max_speed, self.cfg.max_speed), min(task.max_omega, self.cfg.max_omega)
 
     def _normalised_action(self, obs: Observation | None) -> torch.Tensor:
-        """(1, 2) normalised (v, omega) for the current latent: the actor's mean. `obs` says
-        whether a frame has just arrived (a subclass may plan only then)."""
+        """(1, 2) normalised (v, omega) for the current latent: the actor's mean, averaged over
+        B_w's members when there are several. `obs` says whether a frame has just arrived (a
+        subclass may plan only then)."""
         del obs
         goal = goal_features(self._waypoint, self.cfg.goal_feature_range)
-        return self.nets.actor.mode(self._z, goal)
+        if not self.nets.ensemble:
+            return self.nets.actor.mode(self._z, goal)
+        return torch.stack([actor.mode(self._z, goal) for actor, _ in self.nets.members()]).mean(dim=0)
 
     @torch.inference_mode()
     def act(self, obs: Observation | None) -> Action:

@@ -182,8 +182,10 @@ def start_map(model: ImaginationModel, z0: torch.Tensor, cfg: RiderConfig) -> Sw
     if cfg.swept_contact_margin <= 0:
         return None
     clearance = model.reward_heads(z0, with_clearance=True).clearance
+    if not clearance.numel():
+        return None
     sweeps = model.sweep_clearance(z0) if cfg.swept_map == "sweeps" else None
-    return SweptClearance(clearance, cfg, sweeps) if clearance.numel() else None
+    return SweptClearance(clearance, cfg, sweeps)
 
 
 def imagined_step(model: ImaginationModel, z: torch.Tensor, waypoint: torch.Tensor, action: torch.Tensor,

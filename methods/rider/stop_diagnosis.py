@@ -28,9 +28,9 @@ STOPPED_SPEED = 0.05  # m/s
 
 
 def drive(world_name: str, seconds: float, checkpoint: str | None, select: bool = False,
-          section: str = "eval"):
-    """One episode of the planner (`rider`, or `rider-select` with `select`) on the section's route
-    at the training rates -> (planner, record)."""
+          section: str = "eval", planner_class=None):
+    """One episode of the planner (`rider`, `rider-select` with `select`, or `planner_class`, a
+    RiderPlanner subclass) on the section's route at the training rates -> (planner, record)."""
     from rider_bench.sim.episode import Episode
     from rider_bench.trial import EpisodeConfig
     from rider_bench.worlds.generate import load_world
@@ -39,7 +39,7 @@ def drive(world_name: str, seconds: float, checkpoint: str | None, select: bool 
     from .planner import RiderPlanner
     from .selection import RiderSelectPlanner
 
-    planner = (RiderSelectPlanner if select else RiderPlanner)(checkpoint)
+    planner = (planner_class or (RiderSelectPlanner if select else RiderPlanner))(checkpoint)
     cfg = planner.cfg
 
     class AsCollectionPolicy:

@@ -243,6 +243,9 @@ def train(world: str | World = "urban", section: str = "train", budget: str = "f
     train_world = _load_world(world, section)
     world_name = world if isinstance(world, str) else train_world.name
     background = plan.background_collection and isinstance(world, str)
+    # A resumed run whose budget is spent collects and fits no more: only the final stages it has
+    # not done yet run (e.g. the behaviour members, added after a run finished).
+    spent = resume is not None and prior_minutes >= plan.max_minutes
     folder = episode_folder(out)
     proc = collector = None
     if background:
@@ -254,8 +257,9 @@ def train(world: str | World = "urban", section: str = "train", budget: str = "f
         if resume:  # the replay comes back from the folder; those episodes are already logged
             for rec in source.poll():
                 buffer.add(rec)
-        proc = start_background(world, section, cfg, plan.route_length, plan.episode_seconds, folder, out,
-                                seed)
+        if not spent:
+            proc = start_background(world, section, cfg, plan.route_length, plan.episode_seconds, folder,
+                                    out, seed)
     else:
         collector = Collector(train_world, cfg, plan.route_length, rng)
         policies = make_policies(collector, train_world, rng)
@@ -278,7 +282,7 @@ def train(world: str | World = "urban", section: str = "train", budget: str = "f
             if not append:
                 writer.writeheader()
             task_id = bar.add_task("collecting", total=plan.max_minutes * 60.0)
-            for round_index in range(first_round, plan.rounds):
+            for round_index in range(first_round, first_round if spent else plan.rounds):
                 minutes = prior_minutes + (time.perf_counter() - start) / 60.0
                 weights = _curriculum(minutes, behavior_minute, plan, round_index)
                 actor_ready = behavior_minute is not None and behavior_updates >= plan.actor_ready
@@ -353,6 +357,14 @@ def train(world: str | World = "urban", section: str = "train", budget: str = "f
         _final_behavior(learner, buffer, plan, rng, progress)
         nets.meta = {**nets.meta, "final_behavior_updates": plan.final_behavior_updates}
         save_checkpoint(nets, out)
+    members_due = plan.behavior_members > 1 and not nets.meta.get("behavior_members")
+    if members_due and behavior_minute is not None and nets.meta.get("final_behavior_updates"):
+        if not any(e.length >= cfg.window for e in buffer.episodes):
+            raise UserError("cannot fit B_w's members: the resumed run's replay is empty (only a run "
+                            "with background collection keeps its episodes in a folder)")
+        _behavior_members(nets, buffer, plan, seed, progress)
+        nets.meta = {**nets.meta, "behavior_members": plan.behavior_members}
+        save_checkpoint(nets, out)
     if progress:
         meta = nets.meta
         print(f"rider: {meta.get('episodes', 0)} episodes, {meta.get('frames', 0)} frames, "
@@ -394,6 +406,33 @@ def _final_behavior(learner: Learner, buffer: ReplayBuffer, plan: Budget, rng: n
             chunk = min(50, plan.final_behavior_updates - done)
             done += len(learner.fit_behavior(buffer, plan, FINAL_WEIGHTS, rng, updates=chunk))
             bar.update(task_id, completed=done)
+
+
+def _behavior_members(nets: RiderNetworks, buffer: ReplayBuffer, plan: Budget, seed: int,
+                      progress: bool) -> None:
+    """B_w as `plan.behavior_members` members: copies of the final actor and critic, each fitted
+    `plan.final_behavior_updates` more times against the final world model, frozen, with its own
+    seed (its replay draws and rehearsal noise); `rider` drives the mean of their mean commands.
+    Why: such refits of one model's actor, differing only in their seed, finished the urban eval
+    route in 0, 3, 3 and 3 of 5 trials, each failing at another obstacle; the mean of those four
+    finished it in 5 of 5 (docs/rider.md, "Measured: four refits driven as one")."""
+    base_actor, base_critic = nets.actor, nets.critic
+    members = []
+    bar = Progress(TextColumn("[bold]rider[/] behaviour members"), BarColumn(), TimeElapsedColumn(),
+                   disable=not progress)
+    with bar:
+        task_id = bar.add_task("members", total=plan.behavior_members * plan.final_behavior_updates)
+        for k in range(plan.behavior_members):
+            nets.actor, nets.critic = copy.deepcopy(base_actor), copy.deepcopy(base_critic)
+            learner = Learner(nets, torch.Generator().manual_seed(1000 * seed + k))
+            rng = np.random.default_rng((seed, k))
+            done = 0
+            while done < plan.final_behavior_updates:  # in chunks, so the bar moves
+                chunk = min(50, plan.final_behavior_updates - done)
+                done += len(learner.fit_behavior(buffer, plan, FINAL_WEIGHTS, rng, updates=chunk))
+                bar.advance(task_id, chunk)
+            members.append((nets.actor.eval(), nets.critic.eval()))
+    (nets.actor, nets.critic), nets.ensemble = members[0], members[1:]
 
 
 def _curriculum(minutes: float, behavior_minute: float | None, plan: Budget,

@@ -7,7 +7,7 @@ for the shipped one; not in git).
 
 Run: .venv/bin/python benchmarks/rider_actor_refit.py [--checkpoint methods/checkpoints/rider.pt]
          [--fresh] [--updates 300] [--set actor_entropy=3e-3 ...] [--save OUT.pt]
-         [--trials 4 --world urban --section train] [--seed 0]
+         [--trials 4 --world urban --section train] [--seed 0] [--last-episodes K]
 
 It prints, before and after the refit, on 20 replay episodes (drawn from the same folder): the
 actor's mean speed command
@@ -97,10 +97,15 @@ def main() -> None:
     parser.add_argument("--trials", type=int, default=0)
     parser.add_argument("--seed", type=int, default=0,
                         help="the refit's seed: which replay episodes it draws, and its rehearsals' noise")
+    parser.add_argument("--last-episodes", type=int, default=0,
+                        help="draw the 250 replay episodes from the run's newest K only (0: from all); "
+                             "the trainer's final stages see its buffer, the newest 200,000 frames")
     parser.add_argument("--world", default="urban")
     parser.add_argument("--section", default="train")
     args = parser.parse_args()
     nets, paths = checkpoint_and_episodes(args.checkpoint, args.episodes_dir)
+    if args.last_episodes > 0:
+        paths = paths[-args.last_episodes:]
     nets.cfg = dataclasses.replace(nets.cfg, **parse_overrides(args.overrides))
     if args.fresh:
         fresh = RiderNetworks.create(nets.cfg, 5)

@@ -8,8 +8,9 @@ on at 92-95 % of pre-contact frames while a given actor may not follow it. Here 
 policy closed-loop through the frozen D_v for H steps; each plan is scored by the eq. (2)
 return all members were trained on (continuation as the discount, the member's critic at the
 end), and the best member drives until the next frame. `rider` drives the mean of the members'
-commands instead (measured: 5 of 5 urban goals against 3 of 5 for this choice; docs/rider.md).
-Nothing is trained here, and with one member it is `rider`.
+commands instead (with four refits of one actor: 3 of 5 urban eval goals for this choice, 5 of 5
+for the mean; docs/rider.md, "Measured: B_w as four members"). Nothing is trained here, and with
+one member it is `rider`.
 """
 
 from __future__ import annotations

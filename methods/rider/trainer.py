@@ -415,7 +415,9 @@ def _behavior_members(nets: RiderNetworks, buffer: ReplayBuffer, plan: Budget, s
     seed (its replay draws and rehearsal noise); `rider` drives the mean of their mean commands.
     Why: such refits of one model's actor, differing only in their seed, finished the urban eval
     route in 0, 3, 3 and 3 of 5 trials, each failing at another obstacle; the mean of those four
-    finished it in 5 of 5 (docs/rider.md, "Measured: four refits driven as one")."""
+    finished it in 5 of 5. Four members made here from the same run finished 1, 2, 0, 0 of 5 alone
+    and 0 of 5 as their mean, so the full budget leaves this off (docs/rider.md, "Measured: B_w
+    as four members")."""
     base_actor, base_critic = nets.actor, nets.critic
     members = []
     bar = Progress(TextColumn("[bold]rider[/] behaviour members"), BarColumn(), TimeElapsedColumn(),

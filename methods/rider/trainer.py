@@ -397,15 +397,23 @@ def _final_behavior(learner: Learner, buffer: ReplayBuffer, plan: Budget, rng: n
     moved under it, stopped 12-14 m into the urban train route in 4 of 4 trials; after 300 such
     updates (measured offline, on 250 of its episodes: benchmarks/rider_actor_refit.py) it passed
     that gap in 4 of 4 (52 m, then a lamp or stuck)."""
-    done = 0
     bar = Progress(TextColumn("[bold]rider[/] final behaviour fit"), BarColumn(), TimeElapsedColumn(),
                    disable=not progress)
     with bar:
         task_id = bar.add_task("final", total=plan.final_behavior_updates)
-        while done < plan.final_behavior_updates:  # in chunks, so the bar moves
-            chunk = min(50, plan.final_behavior_updates - done)
-            done += len(learner.fit_behavior(buffer, plan, FINAL_WEIGHTS, rng, updates=chunk))
-            bar.update(task_id, completed=done)
+        _fit_final(learner, buffer, plan, rng, lambda n: bar.advance(task_id, n))
+
+
+def _fit_final(learner: Learner, buffer: ReplayBuffer, plan: Budget, rng: np.random.Generator,
+               advance) -> None:
+    """`plan.final_behavior_updates` behaviour updates at the final weights, in chunks of 50 so a
+    progress bar moves (`advance(n)` after each)."""
+    done = 0
+    while done < plan.final_behavior_updates:
+        chunk = len(learner.fit_behavior(buffer, plan, FINAL_WEIGHTS, rng,
+                                         updates=min(50, plan.final_behavior_updates - done)))
+        done += chunk
+        advance(chunk)
 
 
 def _behavior_members(nets: RiderNetworks, buffer: ReplayBuffer, plan: Budget, seed: int,
@@ -427,12 +435,8 @@ def _behavior_members(nets: RiderNetworks, buffer: ReplayBuffer, plan: Budget, s
         for k in range(plan.behavior_members):
             nets.actor, nets.critic = copy.deepcopy(base_actor), copy.deepcopy(base_critic)
             learner = Learner(nets, torch.Generator().manual_seed(1000 * seed + k))
-            rng = np.random.default_rng((seed, k))
-            done = 0
-            while done < plan.final_behavior_updates:  # in chunks, so the bar moves
-                chunk = min(50, plan.final_behavior_updates - done)
-                done += len(learner.fit_behavior(buffer, plan, FINAL_WEIGHTS, rng, updates=chunk))
-                bar.advance(task_id, chunk)
+            _fit_final(learner, buffer, plan, np.random.default_rng((seed, k)),
+                       lambda n: bar.advance(task_id, n))
             members.append((nets.actor.eval(), nets.critic.eval()))
     (nets.actor, nets.critic), nets.ensemble = members[0], members[1:]
 

@@ -66,22 +66,20 @@ def main() -> None:
         print(f"t-{rec.length - 1 - t:<2d} imagined 2-s return held: {scores}")
     if args.ensemble:
         members = nets.members()
+        # each frame's member scores, as the planner ranked them there: the member that drove is
+        # their argmax
+        scores = [member_returns(nets.model, members, z[t:t + 1], waypoint[t:t + 1], cfg)
+                  for t in range(rec.length)]
         for t in range(max(0, rec.length - args.frames), rec.length):
-            # the members' scores as the planner ranked them at this frame: the member that drove
-            # is their argmax
-            member = member_returns(nets.model, members, z[t:t + 1], waypoint[t:t + 1], cfg)
-            print(f"t-{rec.length - 1 - t:<2d} members' imagined returns "
-                  + ", ".join(f"{v:+.1f}" for v in member.tolist()) + f" -> member {int(member.argmax())}")
+            values = ", ".join(f"{v:+.1f}" for v in scores[t].tolist())
+            best = int(scores[t].argmax())
+            print(f"t-{rec.length - 1 - t:<2d} members' imagined returns {values} -> member {best}")
         # over the whole drive: how often each member drove, and the spread of their scores
-        chosen, spread = [], []
-        for t in range(rec.length):
-            member = member_returns(nets.model, members, z[t:t + 1], waypoint[t:t + 1], cfg)
-            chosen.append(int(member.argmax()))
-            spread.append(float(member.max() - member.min()))
-        shares = torch.bincount(torch.tensor(chosen), minlength=len(members)).float() / rec.length
+        chosen = torch.tensor([int(s.argmax()) for s in scores])
+        spread = torch.tensor([float(s.max() - s.min()) for s in scores])
+        shares = torch.bincount(chosen, minlength=len(members)).float() / rec.length
         print("members' share of frames driven " + ", ".join(f"{s:.0%}" for s in shares.tolist())
-              + f"; best-minus-worst score median {float(torch.tensor(spread).median()):.2f}")
-
+              + f"; best-minus-worst score median {float(spread.median()):.2f}")
 
 if __name__ == "__main__":
     main()

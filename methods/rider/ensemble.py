@@ -24,29 +24,33 @@ from .behavior import Actor, Critic
 from .config import RiderConfig
 from .features import goal_features
 from .planner import RiderPlanner
-from .rehearsal import ImaginationModel, imagined_step, start_map
+from .rehearsal import ImaginationModel, held_command_returns
 
 
-@torch.no_grad()
+class _RowWise:
+    """The K members as one batched policy and critic for `held_command_returns`: row i of a
+    (K, q) batch is member i's."""
+
+    def __init__(self, members: list[tuple[Actor, Critic]]) -> None:
+        self.members = members
+
+    def mode(self, z: torch.Tensor, goal: torch.Tensor) -> torch.Tensor:
+        return torch.cat([actor.mode(z[i:i + 1], goal[i:i + 1]) for i, (actor, _) in enumerate(self.members)])
+
+    def __call__(self, z: torch.Tensor, goal: torch.Tensor) -> torch.Tensor:  # the critics' values
+        return torch.cat([critic(z[i:i + 1], goal[i:i + 1]) for i, (_, critic) in enumerate(self.members)])
+
+
 def member_returns(model: ImaginationModel, members: list[tuple[Actor, Critic]], z0: torch.Tensor,
                    waypoint0: torch.Tensor, cfg: RiderConfig,
                    weights: tuple[float, float, float] = FINAL_WEIGHTS) -> torch.Tensor:
     """Imagined H-step return of each member's mean policy from one start z0 (1, q), waypoint0
-    (1, 2), the K rollouts batched through the model -> (K,): sum_t gamma^t alive_t r_t plus
-    gamma^H alive_H V_k(z_H, g_H), as `rehearsal.held_command_returns` scores a plan."""
+    (1, 2), the K rollouts batched through the model -> (K,): `rehearsal.held_command_returns`
+    with nothing held, member i's actor and critic on row i."""
     k = len(members)
-    z, wp = z0.expand(k, -1), waypoint0.expand(k, -1)
-    swept = start_map(model, z, cfg)
-    total, alive = torch.zeros(k), torch.ones(k)
-    for t in range(cfg.horizon):
-        goal = goal_features(wp, cfg.goal_feature_range)
-        action = torch.cat([actor.mode(z[i:i + 1], goal[i:i + 1]) for i, (actor, _) in enumerate(members)])
-        z, wp, reward, terms = imagined_step(model, z, wp, action, weights, cfg, None, swept)
-        total += alive * cfg.gamma ** t * reward
-        alive = alive * terms["continuation"]
-    goal = goal_features(wp, cfg.goal_feature_range)
-    values = torch.cat([critic(z[i:i + 1], goal[i:i + 1]) for i, (_, critic) in enumerate(members)])
-    return total + alive * cfg.gamma ** cfg.horizon * values
+    rows = _RowWise(members)
+    return held_command_returns(model, rows, z0.expand(k, -1), waypoint0.expand(k, -1), torch.zeros(k, 2),
+                                torch.zeros(k, dtype=torch.long), weights, cfg, critic=rows)
 
 
 class RiderEnsemblePlanner(RiderPlanner):

@@ -309,6 +309,7 @@ def test_quick_training_gives_a_checkpoint_that_completes_a_trial(tmp_path, monk
     # It acts on every 15 Hz tick until the trial ends (the goal or the 4 s limit).
     assert result.n_acts >= int(result.time * 15) - 1 and result.n_frames >= result.n_acts - 1
 
+    assert meta["final_candidates"] == 2 and meta["picked_candidate"] in (0, 1)  # the test below
     # B_w's members: the final actor refitted with two seeds, no longer the same network
     nets = load_checkpoint(ckpt)
     assert meta["behavior_members"] == 2 and len(nets.members()) == 2
@@ -328,6 +329,52 @@ def test_quick_training_gives_a_checkpoint_that_completes_a_trial(tmp_path, monk
     with pytest.raises(UserError, match="replay is empty"):
         train(world=flat_world(route_length=30.0, obstacles=(tree,)), budget="quick",
               out=tmp_path / "resumed.pt", progress=False, resume=older)
+
+
+@pytest.mark.slow
+def test_quick_training_keeps_the_best_validated_candidate(tmp_path, monkeypatch):
+    """The final candidates: the final actor and one refit of it, each driven on a validation
+    trial (stored, one row each); the checkpoint's actor is the best-scored candidate's."""
+    import dataclasses
+
+    from rider_bench.methods.rider import config, trainer
+    from rider_bench.methods.rider.checkpoint import load_checkpoint
+    from rider_bench.methods.rider.validation import CandidateScore, best
+    from rider_bench.store import Store
+    from rider_bench.worlds.testing import flat_world
+
+    quick = config.BUDGETS["quick"]
+    monkeypatch.setitem(config.BUDGETS, "quick", dataclasses.replace(quick, behavior_members=0))
+    ckpt = trainer.train(world=flat_world(route_length=20.0), budget="quick", out=tmp_path / "r.pt",
+                         progress=False)
+    meta = load_checkpoint(ckpt).meta
+    assert meta["final_candidates"] == 2 and [s["candidate"] for s in meta["validation"]] == [0, 1]
+    scores = [CandidateScore(s["candidate"], s["goals"], s["trials"], s["mean_distance"])
+              for s in meta["validation"]]
+    assert meta["picked_candidate"] == best(scores).index and all(s.trials == 1 for s in scores)
+    folder = trainer.candidate_folder(ckpt)
+    stored = Store(folder / "validation.sqlite").trials()
+    assert len(stored) == 2 and stored["checkpoint_sha"].nunique() == 2
+    candidates = [load_checkpoint(folder / f"candidate_{k}.pt").actor.state_dict() for k in (0, 1)]
+    assert any(not torch.equal(candidates[0][k], candidates[1][k]) for k in candidates[0])
+    picked, kept = candidates[meta["picked_candidate"]], load_checkpoint(ckpt).actor.state_dict()
+    assert all(torch.equal(kept[k], picked[k]) for k in picked)
+    # A fresh run at the same path starts without the last run's candidates.
+    (folder / "candidate_1.pt").write_bytes(b"stale")
+    no_choice = dataclasses.replace(quick, behavior_members=0, final_candidates=0)
+    monkeypatch.setitem(config.BUDGETS, "quick", no_choice)
+    trainer.train(world=flat_world(route_length=20.0), budget="quick", out=tmp_path / "r.pt", progress=False)
+    assert not folder.exists()
+
+
+def test_candidates_are_ranked_by_goals_then_distance_then_draw_order():
+    from rider_bench.methods.rider.validation import CandidateScore, best
+
+    scores = [CandidateScore(0, 2, 12, 300.0), CandidateScore(1, 3, 12, 250.0),
+              CandidateScore(2, 3, 12, 280.0),
+              CandidateScore(3, 3, 12, 280.0), CandidateScore(4, 0, 12, 450.0)]
+    assert best(scores).index == 2  # 3 goals beat 2 and 0; 280 m beats 250 m; of two alike, the first
+    assert best([CandidateScore(0, 0, 4, 0.4), CandidateScore(1, 0, 4, 120.0)]).index == 1
 
 
 def test_bad_checkpoint_is_one_line_user_error(tmp_path):

@@ -291,13 +291,21 @@ class Budget:
     behavior_members: int = 0  # after the final fit: B_w as this many members, each the final actor
     # and critic fitted final_behavior_updates more times with its own seed; `rider` drives the mean
     # of their mean commands (trainer._behavior_members says why); 0 or 1: one actor
+    final_candidates: int = 0  # after the final fit (before any members): the final actor and this
+    # many minus one refits of it, each driven on validation trials on the training section's worlds;
+    # the one with the most goals is kept (methods/rider/validation.py says why); 0 or 1: no choice
+    validation_variants: int = 1  # the section's first K worlds (0: its own route; then generated)
+    validation_trials: int = 1  # trial seeds on each of them
+    validation_seconds: float | None = None  # simulated limit of a validation trial (None: the
+    # benchmark's, 60 s + route length / 0.5 m/s)
 
 
 BUDGETS: dict[str, Budget] = {
     "quick": Budget(name="quick", rounds=2, max_minutes=1.5, episodes_per_round=2, episode_seconds=6.0,
                     seed_rounds=1, model_updates=8, behavior_updates=6, imagination_starts=64,
                     replay_steps=2_000, route_length=25.0, batch_windows=4, final_dynamics_updates=10,
-                    final_behavior_updates=6, behavior_members=2),
+                    final_behavior_updates=6, behavior_members=2, final_candidates=2,
+                    validation_seconds=6.0),
     "full": Budget(name="full", rounds=100_000, max_minutes=110.0, episodes_per_round=0, episode_seconds=25.0,
                    seed_rounds=0, model_updates=40, behavior_updates=20, imagination_starts=256,
                    replay_steps=200_000, route_length=50.0, batch_windows=8, background_collection=True,
@@ -306,7 +314,10 @@ BUDGETS: dict[str, Budget] = {
                    # the train route (docs/rider.md, "D_v refit"); kept as an option, tested by quick.
                    # members 0 (one actor): four refits' mean finished the urban eval route 5 of 5, the
                    # trainer's own four members 0 of 5 (docs/rider.md, "Measured: B_w as four members")
-                   final_dynamics_updates=0, final_behavior_updates=300, behavior_members=0),
+                   # candidates 6 on 6 worlds x 2 seeds: draws of the final fit finished 0-5 of 5 eval
+                   # trials, and train-section worlds ranked them as eval did (validation.py)
+                   final_dynamics_updates=0, final_behavior_updates=300, behavior_members=0,
+                   final_candidates=6, validation_variants=6, validation_trials=2),
 }
 
 

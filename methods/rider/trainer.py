@@ -36,6 +36,7 @@ from .features import MIRROR_PLANE, encoder_inputs, frame_arrays, goal_features,
 from .losses import kl_warmup_scale, world_model_losses
 from .planner import DEFAULT_CHECKPOINT
 from .rehearsal import ReturnScale, actor_critic_losses, dynamics_actor_critic_losses, imagine
+from .validation import best, score_candidate
 
 DEFAULT_LOG = Path("results/training/rider_log.csv")
 LOG_COLUMNS = ("episode", "episode_reward", "critic_value", "critic_loss", "kl_loss", "actor_loss",
@@ -202,6 +203,12 @@ def episode_folder(out: Path) -> Path:
     return out.with_name(f"{out.stem}_episodes")
 
 
+def candidate_folder(out: Path) -> Path:
+    """Where a run's final-actor candidates and their validation store live, beside its episodes."""
+    episodes = episode_folder(out)
+    return episodes.with_name(episodes.name.removesuffix("_episodes") + "_candidates")
+
+
 def train(world: str | World = "urban", section: str = "train", budget: str = "full", out: Path | None = None,
           seed: int = 0, progress: bool = True, resume: Path | None = None,
           reset_actor: bool = False, settings: dict | None = None) -> Path:
@@ -247,6 +254,8 @@ def train(world: str | World = "urban", section: str = "train", budget: str = "f
     # not done yet run (e.g. the behaviour members, added after a run finished).
     spent = resume is not None and prior_minutes >= plan.max_minutes
     folder = episode_folder(out)
+    if not resume:  # a fresh run's candidates are its own (a stopped stage resumes with them)
+        shutil.rmtree(candidate_folder(out), ignore_errors=True)
     proc = collector = None
     if background:
         if not resume and folder.is_dir():
@@ -357,11 +366,16 @@ def train(world: str | World = "urban", section: str = "train", budget: str = "f
         _final_behavior(learner, buffer, plan, rng, progress)
         nets.meta = {**nets.meta, "final_behavior_updates": plan.final_behavior_updates}
         save_checkpoint(nets, out)
+    candidates_due = plan.final_candidates > 1 and not nets.meta.get("final_candidates")
+    if candidates_due and behavior_minute is not None and nets.meta.get("final_behavior_updates"):
+        _require_replay(buffer, cfg, "B_w's candidates")
+        scores, pick = _final_candidates(nets, buffer, plan, seed, out, world, section, progress)
+        nets.meta = {**nets.meta, "final_candidates": plan.final_candidates, "picked_candidate": pick.index,
+                     "validation": [s.as_dict() for s in scores]}
+        save_checkpoint(nets, out)
     members_due = plan.behavior_members > 1 and not nets.meta.get("behavior_members")
     if members_due and behavior_minute is not None and nets.meta.get("final_behavior_updates"):
-        if not any(e.length >= cfg.window for e in buffer.episodes):
-            raise UserError("cannot fit B_w's members: the resumed run's replay is empty (only a run "
-                            "with background collection keeps its episodes in a folder)")
+        _require_replay(buffer, cfg, "B_w's members")
         _behavior_members(nets, buffer, plan, seed, progress)
         nets.meta = {**nets.meta, "behavior_members": plan.behavior_members}
         save_checkpoint(nets, out)
@@ -439,6 +453,56 @@ def _behavior_members(nets: RiderNetworks, buffer: ReplayBuffer, plan: Budget, s
                        lambda n: bar.advance(task_id, n))
             members.append((nets.actor.eval(), nets.critic.eval()))
     (nets.actor, nets.critic), nets.ensemble = members[0], members[1:]
+
+
+def _require_replay(buffer: ReplayBuffer, cfg: RiderConfig, stage: str) -> None:
+    if not any(e.length >= cfg.window for e in buffer.episodes):
+        raise UserError(f"cannot fit {stage}: the resumed run's replay is empty (only a run with "
+                        "background collection keeps its episodes in a folder)")
+
+
+def _final_candidates(nets: RiderNetworks, buffer: ReplayBuffer, plan: Budget, seed: int, out: Path,
+                      world: str | World, section: str, progress: bool) -> tuple[list, object]:
+    """The final actor and `plan.final_candidates` - 1 refits of it (each fitted
+    `plan.final_behavior_updates` more times with its own seed, as `_behavior_members`), each
+    driven on validation trials on the training section's worlds (`validation`); the best one's
+    actor and critic replace the final ones. Each candidate is saved as it is made and each trial
+    stored as it ends, so a stopped stage resumes where it was."""
+    folder = candidate_folder(out)
+    base_actor, base_critic = nets.actor, nets.critic
+    paths = [folder / f"candidate_{k}.pt" for k in range(plan.final_candidates)]
+    to_fit = [k for k, path in enumerate(paths) if k > 0 and not path.is_file()]
+    bar = Progress(TextColumn("[bold]rider[/] final candidates"), BarColumn(), TimeElapsedColumn(),
+                   disable=not progress)
+    with bar:
+        task_id = bar.add_task("candidates", total=len(to_fit) * plan.final_behavior_updates)
+        for k, path in enumerate(paths):
+            if path.is_file():  # made before the stage was stopped
+                continue
+            nets.actor, nets.critic = copy.deepcopy(base_actor), copy.deepcopy(base_critic)
+            if k > 0:  # candidate 0 is the final actor itself
+                learner = Learner(nets, torch.Generator().manual_seed(1000 * seed + 500 + k))
+                _fit_final(learner, buffer, plan, np.random.default_rng((seed, 500 + k)),
+                           lambda n: bar.advance(task_id, n))
+            nets.meta = {**nets.meta, "candidate": k}
+            save_checkpoint(nets, path)
+    nets.actor, nets.critic = base_actor, base_critic
+    nets.meta = {key: value for key, value in nets.meta.items() if key != "candidate"}
+    variants = plan.validation_variants if isinstance(world, str) else 1  # a hand-built world has none
+    scores = []
+    for k, path in enumerate(paths):
+        score = score_candidate(k, path, world, section, variants, plan.validation_trials,
+                                folder / "validation.sqlite", plan.validation_seconds, progress)
+        scores.append(score)
+        if progress:
+            print(f"rider: candidate {k}: {score.goals} of {score.trials} goals, "
+                  f"{score.mean_distance:.1f} m a trial")
+    pick = best(scores)
+    chosen = load_checkpoint(paths[pick.index])
+    nets.actor, nets.critic = chosen.actor, chosen.critic
+    if progress:
+        print(f"rider: candidate {pick.index} kept (most goals, then the longest mean distance)")
+    return scores, pick
 
 
 def _curriculum(minutes: float, behavior_minute: float | None, plan: Budget,

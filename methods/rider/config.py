@@ -8,7 +8,7 @@ data is collected and how many updates are made; "quick" is for tests (well unde
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass, fields
+from dataclasses import asdict, dataclass, fields, replace
 
 from rider_bench.errors import UserError
 from rider_bench.sim.route import RouteTracker
@@ -314,11 +314,16 @@ BUDGETS: dict[str, Budget] = {
                    # the train route (docs/rider.md, "D_v refit"); kept as an option, tested by quick.
                    # members 0 (one actor): four refits' mean finished the urban eval route 5 of 5, the
                    # trainer's own four members 0 of 5 (docs/rider.md, "Measured: B_w as four members")
-                   # candidates 6 on 6 worlds x 2 seeds: draws of the final fit finished 0-5 of 5 eval
-                   # trials, and train-section worlds ranked them as eval did (validation.py)
-                   final_dynamics_updates=0, final_behavior_updates=300, behavior_members=0,
-                   final_candidates=6, validation_variants=6, validation_trials=2),
+                   # candidates 0 here (one more choice, about 34 min): budget "validated"
+                   final_dynamics_updates=0, final_behavior_updates=300, behavior_members=0),
 }
+# The full budget and then B_w's final actor picked among 6 candidates on the train section's first
+# 6 worlds x 2 trial seeds (validation.py; about 34 min more, so past the 2-h bound from nothing).
+# `--budget validated --resume <a finished full run>` runs that stage alone. On the seed-1 sweep-map
+# run it kept the run's own actor (docs/rider.md, "Measured: the final actor picked on the train
+# section's worlds"), so the full budget leaves it off.
+BUDGETS["validated"] = replace(BUDGETS["full"], name="validated", final_candidates=6, validation_variants=6,
+                               validation_trials=2)
 
 
 def get_budget(name: str) -> Budget:

@@ -38,10 +38,10 @@ SHAPE_FIELDS = ("latent_dim", "min_std", "max_std", "image_channels", "elevation
 
 @dataclass(frozen=True)
 class RiderConfig:
-    # The defaults are the shipped checkpoint's design (the arc-danger run of 17 Dec); the sweep-map
-    # design of 20 Dec is `--set continuation_head_in_rehearsal=false --set sweep_head=true --set
-    # swept_map=sweeps --set swept_contact_margin=0.25 --set d_min_body=0.75 --set
-    # ttc_band_balanced=true` (docs/rider.md).
+    # The defaults are the shipped checkpoint's design (the sweep-map design of 20 Dec, shipped
+    # 21 Dec: `--budget validated --seed 1`); the arc-danger design it replaced (17 Dec) is `--set
+    # continuation_head_in_rehearsal=true --set sweep_head=false --set swept_map=bearing --set
+    # swept_contact_margin=0.0 --set d_min_body=1.5 --set ttc_band_balanced=false` (docs/rider.md).
     # --- latent space (T_u and D_v) ---
     latent_dim: int = 32  # q, size of the traversability representation z
     min_std: float = 0.1  # floor on the std of every latent Gaussian (keeps KL finite)
@@ -104,8 +104,8 @@ class RiderConfig:
     # band_balanced_mse) instead of plain MSE. Why: with 88 % of commands at the 3-s cap the head
     # regressed to it (true < 0.25 s read 0.88 s); refitted band-balanced on the arc-danger run's
     # frozen latents it read 0.33 s there, 2.82 s at the cap (benchmarks/rider_ttc_refit.py).
-    ttc_band_balanced: bool = False
-    d_min_body: float = 1.5  # metres from the body's footprint: r_obs counts obstacles nearer than this
+    ttc_band_balanced: bool = True
+    d_min_body: float = 0.75  # metres from the body's footprint: r_obs counts obstacles nearer than this
     # (the paper's d_min is not given; rider_bench.rewards.D_MIN = 2 m from the centre is 1.25 m from
     # the bumper but 0.6 m from a side). 20 Dec: at 1.5 m, turning past a parked car cost more r_obs
     # than standing beside it; with the obstacle head refitted at 0.75 m an actor passed the car
@@ -162,14 +162,14 @@ class RiderConfig:
     # posts) it fails every command alike; the 17 Dec arc-danger actor stood 2.5 m short of a lamp
     # post 1.5 m beside the route, the head's failure term -10.5 at 1.5 m/s over 2 s against 1.6-2.5
     # of progress, while the TTC head read every command free (docs/rider.md).
-    continuation_head_in_rehearsal: bool = True
+    continuation_head_in_rehearsal: bool = False
     # metres; 0 = off. In rehearsals the start frame's clearance head is read as a map: once the
     # imagined travel from the start comes within this margin of its sector's free distance, the
     # step counts as a contact (`rehearsal.SweptClearance`), beside the arc danger. Why: the
     # clearance head reads close obstacles well (front R^2 0.88 on eval; 0.66 / 0.40 / 0.45 m
     # against true 0.76 / 0.55 / 0.33 m before the traced tree) while the TTC head read 2.0-2.5 s
     # against a true 0.1-0.3 s there, and D_v's later latents forget what the start frame saw.
-    swept_contact_margin: float = 0.0
+    swept_contact_margin: float = 0.25
     # How rehearsals read that map. "bearing": the sector of the travel's bearing from the start,
     # its free distance against the distance travelled. "points": the leading edges of the stopped
     # footprint sweeps, less what another sweep proves free (methods/rider/free_space.py); the
@@ -181,10 +181,10 @@ class RiderConfig:
     # phantom obstacles where the two sweeps it did not stop on were free (with the true labels
     # near obstacles: 32 % of free commands stopped from 8 sectors, 19 % from 24 sweeps;
     # benchmarks/rider_map_oracle.py).
-    swept_map: str = "bearing"
+    swept_map: str = "sweeps"
     # A head on z for the 24 footprint sweeps (every 15 degrees; sim.danger.sweep_clearance), the
     # labels the 8 sectors are minima of; read only by `swept_map = "sweeps"`.
-    sweep_head: bool = False
+    sweep_head: bool = True
     fail_penalty_horizons: float = 1.5  # a predicted failure costs this many horizons of full-speed
     # progress at the current lambda_1 (1.5 x 0.4 x 3 m/s x 15 steps = 27 in the last stage, 6.75 in
     # the first). A fixed 30 against lambda_1 = 0.1 (progress 0.3 a step) made the first stage's

@@ -36,7 +36,7 @@ from .features import MIRROR_PLANE, encoder_inputs, frame_arrays, goal_features,
 from .losses import kl_warmup_scale, world_model_losses
 from .planner import DEFAULT_CHECKPOINT
 from .rehearsal import ReturnScale, actor_critic_losses, dynamics_actor_critic_losses, imagine
-from .validation import best, score_candidate
+from .validation import CandidateScore, best, score_candidate
 
 DEFAULT_LOG = Path("results/training/rider_log.csv")
 LOG_COLUMNS = ("episode", "episode_reward", "critic_value", "critic_loss", "kl_loss", "actor_loss",
@@ -462,7 +462,8 @@ def _require_replay(buffer: ReplayBuffer, cfg: RiderConfig, stage: str) -> None:
 
 
 def _final_candidates(nets: RiderNetworks, buffer: ReplayBuffer, plan: Budget, seed: int, out: Path,
-                      world: str | World, section: str, progress: bool) -> tuple[list, object]:
+                      world: str | World, section: str,
+                      progress: bool) -> tuple[list[CandidateScore], CandidateScore]:
     """The final actor and `plan.final_candidates` - 1 refits of it (each fitted
     `plan.final_behavior_updates` more times with its own seed, as `_behavior_members`), each
     driven on validation trials on the training section's worlds (`validation`); the best one's

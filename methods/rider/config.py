@@ -3,7 +3,8 @@
 `RiderConfig` fixes the networks and the losses: it is saved inside every checkpoint, so a
 planner always rebuilds the exact networks it was trained with. `Budget` fixes how much
 data is collected and how many updates are made; "quick" is for tests (well under 2 minutes),
-"full" is the shipped checkpoint's budget and is bounded by wall-clock minutes.
+"full" is bounded by wall-clock minutes, and "validated" is "full" plus the final-candidate stage
+(the shipped checkpoint's budget, with `--seed 1`).
 """
 
 from __future__ import annotations
@@ -319,9 +320,9 @@ BUDGETS: dict[str, Budget] = {
 }
 # The full budget and then B_w's final actor picked among 6 candidates on the train section's first
 # 6 worlds x 2 trial seeds (validation.py; about 34 min more, so past the 2-h bound from nothing).
-# `--budget validated --resume <a finished full run>` runs that stage alone. On the seed-1 sweep-map
-# run it kept the run's own actor (docs/rider.md, "Measured: the final actor picked on the train
-# section's worlds"), so the full budget leaves it off.
+# `--budget validated --resume <a finished full run>` runs that stage alone. The full budget leaves
+# it off to stay within 2 hours; on the seed-1 sweep-map run it kept the run's own actor (the shipped
+# checkpoint; docs/rider.md, "Measured: the final actor picked on the train section's worlds").
 BUDGETS["validated"] = replace(BUDGETS["full"], name="validated", final_candidates=6, validation_variants=6,
                                validation_trials=2)
 

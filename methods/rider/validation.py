@@ -4,7 +4,10 @@ worlds, never on eval: the last stage of `trainer.train` when `Budget.final_cand
 Why: 300-update refits of one frozen model's actor, differing only in their seed, finished
 0 to 5 of 5 urban eval trials (twelve draws: 19 of 60 goals; one never moved). Scored on the
 train route and generated train-section worlds, 8 trials each, the draws ranked as on eval
-(docs/rider.md, "Measured: B_w as four members"). The candidates are the final actor and
+(docs/rider.md, "Measured: B_w as four members"); over 14 draws scored on 12 such trials, those
+at 5 or more goals reached the eval goal in 18 of 35 trials, the rest in 3 of 35, though the
+draw it rates best may still fail eval ("Measured: the final actor picked on the train section's
+worlds"). The candidates are the final actor and
 refits of it; each drives the same trials (the section's first `variants` generated worlds,
 `trials` seeds on each) through the benchmark's own runner, so a stopped stage resumes from its
 store without rerunning a finished trial. The pick: most goals, then the longest mean distance

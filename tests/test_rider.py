@@ -367,6 +367,26 @@ def test_quick_training_keeps_the_best_validated_candidate(tmp_path, monkeypatch
     assert not folder.exists()
 
 
+def test_a_candidate_scored_again_reuses_its_stored_trials(tmp_path, monkeypatch):
+    """A stopped candidate stage resumes: scoring a candidate whose trials are in the validation
+    store runs none again (the executor is not called) and gives the same score."""
+    from rider_bench import runner
+    from rider_bench.methods.rider.checkpoint import RiderNetworks, save_checkpoint
+    from rider_bench.methods.rider.validation import score_candidate
+    from rider_bench.worlds.testing import flat_world
+
+    path = save_checkpoint(RiderNetworks.create(SMALL), tmp_path / "candidate_0.pt")
+    world, db = flat_world(route_length=6.0), tmp_path / "validation.sqlite"
+    first = score_candidate(0, path, world, "train", 1, 1, db, max_time=2.0, progress=False)
+    assert first.trials == 1 and first.goals in (0, 1) and first.mean_distance >= 0.0
+
+    def no_trials(*args, **kwargs):
+        raise AssertionError("a stored validation trial ran again")
+
+    monkeypatch.setitem(runner.EXECUTORS, "local", no_trials)
+    assert score_candidate(0, path, world, "train", 1, 1, db, max_time=2.0, progress=False) == first
+
+
 def test_candidates_are_ranked_by_goals_then_distance_then_draw_order():
     from rider_bench.methods.rider.validation import CandidateScore, best
 

@@ -309,7 +309,7 @@ def test_quick_training_gives_a_checkpoint_that_completes_a_trial(tmp_path, monk
     # It acts on every 15 Hz tick until the trial ends (the goal or the 4 s limit).
     assert result.n_acts >= int(result.time * 15) - 1 and result.n_frames >= result.n_acts - 1
 
-    assert meta["final_candidates"] == 2 and meta["picked_candidate"] in (0, 1)  # the test below
+    assert meta["final_candidates"] == 2 and len(meta["validation"]) == 2  # the test below
     # B_w's members: the final actor refitted with two seeds, no longer the same network
     nets = load_checkpoint(ckpt)
     assert meta["behavior_members"] == 2 and len(nets.members()) == 2
@@ -359,6 +359,11 @@ def test_quick_training_keeps_the_best_validated_candidate(tmp_path, monkeypatch
     assert any(not torch.equal(candidates[0][k], candidates[1][k]) for k in candidates[0])
     picked, kept = candidates[meta["picked_candidate"]], load_checkpoint(ckpt).actor.state_dict()
     assert all(torch.equal(kept[k], picked[k]) for k in picked)
+    # Each candidate names the run it was made from, so one left by another run at the same path
+    # is made again rather than taken for this run's.
+    run = {key: meta[key] for key in ("seed", "episodes", "model_updates", "behavior_updates")}
+    assert trainer._made_by(folder / "candidate_1.pt", run)
+    assert not trainer._made_by(folder / "candidate_1.pt", {**run, "episodes": run["episodes"] + 1})
     # A fresh run at the same path starts without the last run's candidates.
     (folder / "candidate_1.pt").write_bytes(b"stale")
     no_choice = dataclasses.replace(quick, behavior_members=0, final_candidates=0)
@@ -373,12 +378,13 @@ def test_a_candidate_scored_again_reuses_its_stored_trials(tmp_path, monkeypatch
     from rider_bench import runner
     from rider_bench.methods.rider.checkpoint import RiderNetworks, save_checkpoint
     from rider_bench.methods.rider.validation import score_candidate
+    from rider_bench.store import Store
     from rider_bench.worlds.testing import flat_world
 
     path = save_checkpoint(RiderNetworks.create(SMALL), tmp_path / "candidate_0.pt")
     world, db = flat_world(route_length=6.0), tmp_path / "validation.sqlite"
     first = score_candidate(0, path, world, "train", 1, 1, db, max_time=2.0, progress=False)
-    assert first.trials == 1 and first.goals in (0, 1) and first.mean_distance >= 0.0
+    assert first.trials == 1 and len(Store(db).trials()) == 1
 
     def no_trials(*args, **kwargs):
         raise AssertionError("a stored validation trial ran again")

@@ -169,7 +169,8 @@ def _default_paths(budget: Budget, out: Path | None, resume: Path | None = None)
     if out is None and resume is not None:
         out = resume
     if out is None:
-        out = DEFAULT_CHECKPOINT if budget.name == "full" else Path(f"results/scratch/rider-{budget.name}.pt")
+        shipped_budget = budget.name in ("full", "validated")
+        out = DEFAULT_CHECKPOINT if shipped_budget else Path(f"results/scratch/rider-{budget.name}.pt")
     out = Path(out)
     shipped = out.resolve() == DEFAULT_CHECKPOINT.resolve()
     log = DEFAULT_LOG if shipped else out.with_name(out.stem + "_log.csv")
@@ -212,7 +213,8 @@ def candidate_folder(out: Path) -> Path:
 def train(world: str | World = "urban", section: str = "train", budget: str = "full", out: Path | None = None,
           seed: int = 0, progress: bool = True, resume: Path | None = None,
           reset_actor: bool = False, settings: dict | None = None) -> Path:
-    """Train RIDER; returns the checkpoint path. `budget`: "quick" (tests) or "full" (shipped).
+    """Train RIDER; returns the checkpoint path. `budget`: "quick" (tests), "full", or "validated"
+    (full plus the final-candidate stage: the shipped checkpoint's, with seed 1).
 
     `reset_actor` (with `resume`): start the actor afresh, keeping the world model and critic
     (used once in the shipped run, after its first actor saturated; see docs/rider.md).
@@ -469,26 +471,30 @@ def _final_candidates(nets: RiderNetworks, buffer: ReplayBuffer, plan: Budget, s
     driven on validation trials on the training section's worlds (`validation`); the best one's
     actor and critic replace the final ones. Each candidate is saved as it is made and each trial
     stored as it ends, so a stopped stage resumes where it was."""
+    if nets.ensemble:
+        raise UserError("the candidate stage picks one actor: this checkpoint already has B_w members")
     folder = candidate_folder(out)
     base_actor, base_critic = nets.actor, nets.critic
+    run = {key: nets.meta.get(key) for key in ("seed", "episodes", "model_updates", "behavior_updates")}
     paths = [folder / f"candidate_{k}.pt" for k in range(plan.final_candidates)]
-    to_fit = [k for k, path in enumerate(paths) if k > 0 and not path.is_file()]
+    made = [path.is_file() and _made_by(path, run) for path in paths]
+    to_fit = [k for k in range(1, len(paths)) if not made[k]]
     bar = Progress(TextColumn("[bold]rider[/] final candidates"), BarColumn(), TimeElapsedColumn(),
                    disable=not progress)
     with bar:
         task_id = bar.add_task("candidates", total=len(to_fit) * plan.final_behavior_updates)
         for k, path in enumerate(paths):
-            if path.is_file():  # made before the stage was stopped
+            if made[k]:  # made before the stage was stopped
                 continue
             nets.actor, nets.critic = copy.deepcopy(base_actor), copy.deepcopy(base_critic)
             if k > 0:  # candidate 0 is the final actor itself
                 learner = Learner(nets, torch.Generator().manual_seed(1000 * seed + 500 + k))
                 _fit_final(learner, buffer, plan, np.random.default_rng((seed, 500 + k)),
                            lambda n: bar.advance(task_id, n))
-            nets.meta = {**nets.meta, "candidate": k}
+            nets.meta = {**nets.meta, "candidate": k, "candidate_of": run}
             save_checkpoint(nets, path)
     nets.actor, nets.critic = base_actor, base_critic
-    nets.meta = {key: value for key, value in nets.meta.items() if key != "candidate"}
+    nets.meta = {key: value for key, value in nets.meta.items() if key not in ("candidate", "candidate_of")}
     variants = plan.validation_variants if isinstance(world, str) else 1  # a hand-built world has none
     scores = []
     for k, path in enumerate(paths):
@@ -504,6 +510,12 @@ def _final_candidates(nets: RiderNetworks, buffer: ReplayBuffer, plan: Budget, s
     if progress:
         print(f"rider: candidate {pick.index} kept (most goals, then the longest mean distance)")
     return scores, pick
+
+
+def _made_by(path: Path, run: dict) -> bool:
+    """Whether a candidate file on disk was made from this run (not an earlier one written to the
+    same path): the run's seed and counts at the end of its rounds."""
+    return load_checkpoint(path).meta.get("candidate_of") == run
 
 
 def _curriculum(minutes: float, behavior_minute: float | None, plan: Budget,

@@ -397,8 +397,8 @@ def test_candidates_are_ranked_by_goals_then_distance_then_draw_order():
     from rider_bench.methods.rider.validation import CandidateScore, best
 
     scores = [CandidateScore(0, 2, 12, 300.0), CandidateScore(1, 3, 12, 250.0),
-              CandidateScore(2, 3, 12, 280.0),
-              CandidateScore(3, 3, 12, 280.0), CandidateScore(4, 0, 12, 450.0)]
+              CandidateScore(2, 3, 12, 280.0), CandidateScore(3, 3, 12, 280.0),
+              CandidateScore(4, 0, 12, 450.0)]
     assert best(scores).index == 2  # 3 goals beat 2 and 0; 280 m beats 250 m; of two alike, the first
     assert best([CandidateScore(0, 0, 4, 0.4), CandidateScore(1, 0, 4, 120.0)]).index == 1
 

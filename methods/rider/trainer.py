@@ -432,6 +432,16 @@ def _fit_final(learner: Learner, buffer: ReplayBuffer, plan: Budget, rng: np.ran
         advance(chunk)
 
 
+def _refit_copy(nets: RiderNetworks, actor: torch.nn.Module, critic: torch.nn.Module, buffer: ReplayBuffer,
+                plan: Budget, seed: int, draw: int, advance) -> None:
+    """Copies of `actor` and `critic` put in `nets` and fitted `plan.final_behavior_updates` more
+    times against the frozen world model, draw `draw` of the run's seed choosing the replay draws and
+    the rehearsal noise (B_w's members and the final candidates are such refits)."""
+    nets.actor, nets.critic = copy.deepcopy(actor), copy.deepcopy(critic)
+    learner = Learner(nets, torch.Generator().manual_seed(1000 * seed + draw))
+    _fit_final(learner, buffer, plan, np.random.default_rng((seed, draw)), advance)
+
+
 def _behavior_members(nets: RiderNetworks, buffer: ReplayBuffer, plan: Budget, seed: int,
                       progress: bool) -> None:
     """B_w as `plan.behavior_members` members: copies of the final actor and critic, each fitted
@@ -449,10 +459,8 @@ def _behavior_members(nets: RiderNetworks, buffer: ReplayBuffer, plan: Budget, s
     with bar:
         task_id = bar.add_task("members", total=plan.behavior_members * plan.final_behavior_updates)
         for k in range(plan.behavior_members):
-            nets.actor, nets.critic = copy.deepcopy(base_actor), copy.deepcopy(base_critic)
-            learner = Learner(nets, torch.Generator().manual_seed(1000 * seed + k))
-            _fit_final(learner, buffer, plan, np.random.default_rng((seed, k)),
-                       lambda n: bar.advance(task_id, n))
+            _refit_copy(nets, base_actor, base_critic, buffer, plan, seed, k,
+                        lambda n: bar.advance(task_id, n))
             members.append((nets.actor.eval(), nets.critic.eval()))
     (nets.actor, nets.critic), nets.ensemble = members[0], members[1:]
 
@@ -486,11 +494,11 @@ def _final_candidates(nets: RiderNetworks, buffer: ReplayBuffer, plan: Budget, s
         for k, path in enumerate(paths):
             if made[k]:  # made before the stage was stopped
                 continue
-            nets.actor, nets.critic = copy.deepcopy(base_actor), copy.deepcopy(base_critic)
-            if k > 0:  # candidate 0 is the final actor itself
-                learner = Learner(nets, torch.Generator().manual_seed(1000 * seed + 500 + k))
-                _fit_final(learner, buffer, plan, np.random.default_rng((seed, 500 + k)),
-                           lambda n: bar.advance(task_id, n))
+            if k > 0:  # draws 500 + k: never the members' draws
+                _refit_copy(nets, base_actor, base_critic, buffer, plan, seed, 500 + k,
+                            lambda n: bar.advance(task_id, n))
+            else:  # candidate 0 is the final actor itself
+                nets.actor, nets.critic = base_actor, base_critic
             nets.meta = {**nets.meta, "candidate": k, "candidate_of": run}
             save_checkpoint(nets, path)
     nets.actor, nets.critic = base_actor, base_critic

@@ -1,17 +1,16 @@
 """B_w's final actor picked among several draws by driving trials on the training section's
 worlds, never on eval: the last stage of `trainer.train` when `Budget.final_candidates` > 1.
 
-Why: 300-update refits of one frozen model's actor, differing only in their seed, finished
-0 to 5 of 5 urban eval trials (twelve draws: 19 of 60 goals; one never moved). Scored on the
-train route and generated train-section worlds, 8 trials each, the draws ranked as on eval
-(docs/rider.md, "Measured: B_w as four members"); over 14 draws scored on 12 such trials, those
-at 5 or more goals reached the eval goal in 18 of 35 trials, the rest in 3 of 35, though the
-draw it rates best may still fail eval ("Measured: the final actor picked on the train section's
-worlds"). The candidates are the final actor and
-refits of it; each drives the same trials (the section's first `variants` generated worlds,
-`trials` seeds on each) through the benchmark's own runner, so a stopped stage resumes from its
-store without rerunning a finished trial. The pick: most goals, then the longest mean distance
-(a trial lost to the harness counts as a failure at 0 m), then the lowest index.
+Why: 300-update refits of one frozen model's actor, differing only in their seed, finished 0 to 5
+of 5 urban eval trials (twelve draws: 19 of 60 goals; one never moved). Scored on the train route
+and generated train-section worlds, 8 trials each, the draws ranked as on eval (docs/rider.md,
+"Measured: B_w as four members"); over 14 draws scored on 12 such trials, those at 5 or more goals
+reached the eval goal in 18 of 35 trials, the rest in 3 of 35, though the draw it rates best may
+still fail eval ("Measured: the final actor picked on the train section's worlds"). The candidates
+are the final actor and refits of it; each drives the same trials (the section's first `variants`
+generated worlds, `trials` seeds on each) through the benchmark's own runner, so a stopped stage
+resumes from its store without rerunning a finished trial. The pick: most goals, then the longest
+mean distance (a trial lost to the harness counts as a failure at 0 m), then the lowest index.
 """
 
 from __future__ import annotations
@@ -48,9 +47,10 @@ def score_candidate(index: int, checkpoint: Path, world: str | World, section: s
     with ProgressView(enabled=progress) as view:
         summary = run_trials(request, view)
     rows = summary.rows
-    goals = int((rows["outcome"] == SUCCESS).sum()) if rows is not None and not rows.empty else 0
-    driven = float(rows["distance"].sum()) if rows is not None and not rows.empty else 0.0
-    return CandidateScore(index, goals, summary.planned, driven / max(summary.planned, 1))
+    if rows is None or rows.empty:  # every trial lost to the harness: failures at 0 m
+        return CandidateScore(index, 0, summary.planned, 0.0)
+    goals = int((rows["outcome"] == SUCCESS).sum())
+    return CandidateScore(index, goals, summary.planned, float(rows["distance"].sum()) / summary.planned)
 
 
 def best(scores: list[CandidateScore]) -> CandidateScore:

@@ -268,7 +268,8 @@ def held_command_returns(model: ImaginationModel, actor: Actor, z0: torch.Tensor
     far (a predicted contact ends the return after its penalty), or 1 without
     `continuation_discount`. -> (N,). Used to plan at execution and by the diagnostics.
     `breakdown`, a dict, receives the same discounted sum split by term (N,) each: "goal",
-    "align", "obstacle" (eq. (2)'s weighted terms), "failure" (the penalty) and "critic"."""
+    "align", "obstacle" (eq. (2)'s weighted terms), "failure" (the penalty) and "critic"; and
+    "alive", the plan's probability of no predicted failure over the horizon."""
     z, wp, swept = z0, waypoint0, start_map(model, z0, cfg)
     total, alive = torch.zeros(len(z0)), torch.ones(len(z0))
     for t in range(cfg.horizon):
@@ -283,6 +284,8 @@ def held_command_returns(model: ImaginationModel, actor: Actor, z0: torch.Tensor
         if continuation_discount:
             alive = alive * terms["continuation"]
         z, wp = z_next, next_wp
+    if breakdown is not None:
+        breakdown["alive"] = alive
     if critic is not None:
         end_value = alive * cfg.gamma ** cfg.horizon * critic(z, goal_features(wp, cfg.goal_feature_range))
         total += end_value

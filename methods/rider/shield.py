@@ -1,0 +1,76 @@
+"""The actor, overruled by a rehearsal only when the rehearsal foresees a failure: `rider-shield`.
+
+The paper executes the actor's plan directly (`rider`). `rider-select` instead runs, every model
+step, whichever of 30 plans its rehearsal scores best, and stops where the model rates standing
+still above the actor's drive (docs/rider.md). Here the actor drives unless its own plan, rolled
+H steps through the frozen D_v as rider-select rolls it, keeps a probability of no predicted
+failure (the same survival eq. (2)'s failure term reads in training) below 1 - SHIELD_RISK;
+then the plan the rehearsal scores best (the actor's own among them) runs until the next plan.
+Same checkpoint, nothing trained.
+
+Why: on the urban eval route the shipped actor turns right into a tree at 221 m in 5 of 5
+trials while its own model ranks a swerve left best there (docs/rider.md, "Measured: a second
+seed"); across 14 draws of that actor, the world model's ranking is the part that does not vary.
+Measured on the train section's worlds it validates at 7 of 12 goals, the actor alone 8 of 12,
+so it was not driven on eval (docs/rider.md, "Measured: a rehearsal shield").
+"""
+
+from __future__ import annotations
+
+import torch
+
+from rider_bench.planner import Observation
+from rider_bench.rewards import FINAL_WEIGHTS
+
+from .rehearsal import held_command_returns
+from .selection import RiderSelectPlanner
+
+# The shield acts when its rehearsal gives the actor's own plan a chance of failure above this
+# within the horizon (2 s). 0.5, the issue's threshold for a foreseen collision: fixed before
+# any trial of this planner ran, not tuned.
+SHIELD_RISK = 0.5
+
+
+class RiderShieldPlanner(RiderSelectPlanner):
+    """RIDER's actor; at each model step with a fresh frame, its plan is rehearsed, and if the
+    rehearsal foresees a failure the best-scored plan of rider-select's set runs instead."""
+
+    name = "rider-shield"
+
+    def __init__(self, checkpoint=None) -> None:
+        super().__init__(checkpoint)
+        self.last_risk: float | None = None  # the actor's plan's P(failure) at the last plan, for diagnostics
+        self.overrides = 0  # plans where the shield overruled the actor, since reset
+
+    def config(self) -> dict:
+        return {**super().config(), "shield": {"risk": SHIELD_RISK}}
+
+    def reset(self, task, seed: int) -> None:
+        super().reset(task, seed)
+        self.last_risk = None
+        self.overrides = 0
+
+    def _plan_scores(self) -> tuple[torch.Tensor, float]:
+        """-> (the imagined return of every plan (K,), plan 0 the actor's own; P(failure) of the
+        actor's plan within the horizon)."""
+        n = len(self._commands)
+        parts: dict[str, torch.Tensor] = {}
+        scores = held_command_returns(self.nets.model, self.nets.actor, self._z.expand(n, -1),
+                                      self._waypoint.expand(n, -1), self._commands, self._holds,
+                                      FINAL_WEIGHTS, self.cfg, critic=self.nets.critic, breakdown=parts)
+        return scores, 1.0 - float(parts["alive"][0])
+
+    def _normalised_action(self, obs: Observation | None) -> torch.Tensor:
+        dt = self._task.control_dt if self._task is not None else self._model_dt
+        self._since_plan += dt
+        if obs is not None and self._since_plan >= self._model_dt - 1e-9:
+            scores, risk = self._plan_scores()
+            self.last_scores, self.last_risk, self._since_plan = scores, risk, 0.0
+            self._plan = None
+            best = int(torch.argmax(scores))
+            if risk > SHIELD_RISK and best != 0:  # plan 0, the actor's own, may still score best
+                self._plan = (self._commands[best][None], int(self._holds[best]))
+                self.overrides += 1
+        if self._plan is not None and self._since_plan < self._plan[1] * self._model_dt - 1e-9:
+            return self._plan[0]
+        return super(RiderSelectPlanner, self)._normalised_action(obs)

@@ -1,0 +1,68 @@
+"""rider-shield: the actor, overruled only where its own rehearsal foresees a failure
+(methods/rider/shield.py)."""
+
+from __future__ import annotations
+
+from types import SimpleNamespace
+
+import torch
+from test_rider_selection import CFG, WallAhead, zero_critic
+
+from rider_bench.methods.rider.shield import SHIELD_RISK, RiderShieldPlanner
+
+
+class FullSpeedActor:
+    """An actor that always drives straight on at full speed, whatever it sees."""
+
+    def mode(self, z, goal):
+        return torch.tensor([1.0, 0.0]).expand(*z.shape[:-1], 2)
+
+
+def shield_on_toy_model() -> RiderShieldPlanner:
+    planner = RiderShieldPlanner()
+    planner.nets = SimpleNamespace(model=WallAhead(CFG), actor=FullSpeedActor(), critic=zero_critic, cfg=CFG,
+                                   ensemble=False)
+    planner.cfg, planner._model_dt = CFG, 1.0 / CFG.model_hz
+    planner.reset(None, 0)
+    planner._waypoint = torch.tensor([[30.0, 0.0]])
+    return planner
+
+
+FRAME = object()  # the shield plans only when a frame has arrived; what the frame held is in _z
+
+
+def test_on_open_ground_the_actor_drives_and_the_shield_stays_out():
+    planner = shield_on_toy_model()
+    planner._z = torch.tensor([[100.0, 0.0, 0.0, 0.0]])  # the wall 100 m away
+    action = planner._normalised_action(FRAME)
+    assert action.tolist() == [[1.0, 0.0]]
+    assert planner.last_risk is not None and planner.last_risk < SHIELD_RISK and planner.overrides == 0
+
+
+def test_two_metres_from_a_wall_the_shield_overrules_full_speed_with_the_best_scored_plan():
+    planner = shield_on_toy_model()
+    planner._z = torch.tensor([[2.0, 0.0, 0.0, 0.0]])  # full speed for 2 s hits it
+    action = planner._normalised_action(FRAME)
+    assert planner.last_risk > SHIELD_RISK and planner.overrides == 1
+    best = int(torch.argmax(planner.last_scores))
+    assert best != 0 and action.tolist() == [planner._commands[best].tolist()]
+    assert float(action[0, 0]) < 1.0  # not full speed on: it brakes
+    # between frames the override holds; the actor's command does not come back in
+    assert planner._normalised_action(None).tolist() == action.tolist()
+
+
+def test_the_shield_threshold_is_part_of_the_trial_key():
+    config = RiderShieldPlanner().config()
+    assert config["shield"] == {"risk": SHIELD_RISK} and "selection" in config
+
+
+def test_rider_shield_drives_a_short_trial_from_the_shipped_checkpoint():
+    from rider_bench.sim.episode import run_trial
+    from rider_bench.trial import EpisodeConfig
+    from rider_bench.worlds.testing import flat_world
+
+    planner = RiderShieldPlanner()
+    result = run_trial(flat_world(route_length=8.0), planner, EpisodeConfig(max_time=3.0), seed=0)
+    assert result.reason not in ("planner_error", "planner_timeout"), result.error
+    assert result.n_acts >= int(result.time * 15) - 1
+    assert planner.last_risk is not None and 0.0 <= planner.last_risk <= 1.0

@@ -8,6 +8,7 @@ from types import SimpleNamespace
 import torch
 from test_rider_selection import CFG, WallAhead, zero_critic
 
+from rider_bench.methods.rider import shield
 from rider_bench.methods.rider.shield import SHIELD_RISK, RiderShieldPlanner
 
 
@@ -51,9 +52,21 @@ def test_two_metres_from_a_wall_the_shield_overrules_full_speed_with_the_best_sc
     assert planner._normalised_action(None).tolist() == action.tolist()
 
 
+def test_a_committed_override_runs_its_whole_hold_even_when_the_danger_has_gone():
+    planner = shield_on_toy_model()
+    planner._z = torch.tensor([[2.0, 0.0, 0.0, 0.0]])
+    action = planner._normalised_action(FRAME)
+    planner._z = torch.tensor([[100.0, 0.0, 0.0, 0.0]])  # the next frames: open ground
+    hold = int(planner._plan[1])  # model steps; without a task each call is one model step
+    later = [planner._normalised_action(FRAME).tolist() for _ in range(hold + 2)]
+    if shield.SHIELD_COMMIT:
+        assert later[: hold - 1] == [action.tolist()] * (hold - 1) and planner.overrides == 1
+    assert later[-1] == [[1.0, 0.0]]  # then the actor drives again
+
+
 def test_the_shield_threshold_is_part_of_the_trial_key():
     config = RiderShieldPlanner().config()
-    assert config["shield"] == {"risk": SHIELD_RISK} and "selection" in config
+    assert config["shield"] == {"risk": SHIELD_RISK, "commit": shield.SHIELD_COMMIT} and "selection" in config
 
 
 def test_rider_shield_drives_a_short_trial_from_the_shipped_checkpoint():

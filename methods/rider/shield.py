@@ -29,6 +29,10 @@ from .selection import RiderSelectPlanner
 # within the horizon (2 s). 0.5, the threshold for a foreseen collision: fixed before
 # any trial of this planner ran, not tuned.
 SHIELD_RISK = 0.5
+# Whether an overruling plan runs for the whole hold it was scored for (2 s) before the shield
+# plans again. Off, the first version planned again at the next model step: near a trunk the risk
+# flickered between plans and the override ran one step at a time (docs/rider.md).
+SHIELD_COMMIT = True
 
 
 class RiderShieldPlanner(RiderSelectPlanner):
@@ -43,7 +47,7 @@ class RiderShieldPlanner(RiderSelectPlanner):
         self.overrides = 0  # plans where the shield overruled the actor, since reset
 
     def config(self) -> dict:
-        return {**super().config(), "shield": {"risk": SHIELD_RISK}}
+        return {**super().config(), "shield": {"risk": SHIELD_RISK, "commit": SHIELD_COMMIT}}
 
     def reset(self, task, seed: int) -> None:
         super().reset(task, seed)
@@ -63,7 +67,8 @@ class RiderShieldPlanner(RiderSelectPlanner):
     def _normalised_action(self, obs: Observation | None) -> torch.Tensor:
         dt = self._task.control_dt if self._task is not None else self._model_dt
         self._since_plan += dt
-        if obs is not None and self._since_plan >= self._model_dt - 1e-9:
+        running = self._plan is not None and self._since_plan < self._plan[1] * self._model_dt - 1e-9
+        if obs is not None and self._since_plan >= self._model_dt - 1e-9 and not (SHIELD_COMMIT and running):
             scores, risk = self._plan_scores()
             self.last_scores, self.last_risk, self._since_plan = scores, risk, 0.0
             self._plan = None

@@ -52,16 +52,48 @@ def test_two_metres_from_a_wall_the_shield_overrules_full_speed_with_the_best_sc
     assert planner._normalised_action(None).tolist() == action.tolist()
 
 
-def test_a_committed_override_runs_its_whole_hold_even_when_the_danger_has_gone():
+def test_a_committed_override_runs_its_whole_hold_even_when_the_danger_has_gone(monkeypatch):
+    monkeypatch.setattr(shield, "SHIELD_COMMIT", True)
     planner = shield_on_toy_model()
     planner._z = torch.tensor([[2.0, 0.0, 0.0, 0.0]])
     action = planner._normalised_action(FRAME)
     planner._z = torch.tensor([[100.0, 0.0, 0.0, 0.0]])  # the next frames: open ground
     hold = int(planner._plan[1])  # model steps; without a task each call is one model step
-    later = [planner._normalised_action(FRAME).tolist() for _ in range(hold + 2)]
-    if shield.SHIELD_COMMIT:
-        assert later[: hold - 1] == [action.tolist()] * (hold - 1) and planner.overrides == 1
-    assert later[-1] == [[1.0, 0.0]]  # then the actor drives again
+    later = [planner._normalised_action(FRAME).tolist() for _ in range(hold + 1)]
+    assert later[: hold - 1] == [action.tolist()] * (hold - 1) and planner.overrides == 1
+    assert later[hold - 1] == [[1.0, 0.0]]  # the hold over, it plans again and the actor drives
+
+
+def test_without_commitment_the_shield_plans_again_at_the_next_model_step(monkeypatch):
+    monkeypatch.setattr(shield, "SHIELD_COMMIT", False)
+    planner = shield_on_toy_model()
+    planner._z = torch.tensor([[2.0, 0.0, 0.0, 0.0]])
+    assert planner._normalised_action(FRAME).tolist() != [[1.0, 0.0]]
+    planner._z = torch.tensor([[100.0, 0.0, 0.0, 0.0]])
+    assert planner._normalised_action(FRAME).tolist() == [[1.0, 0.0]] and planner.overrides == 1
+
+
+def test_at_15_hz_control_the_shield_plans_once_per_model_step():
+    planner = shield_on_toy_model()
+    planner._task = SimpleNamespace(control_dt=1.0 / 15.0)  # two control ticks per 7.5-Hz model step
+    planner._z = torch.tensor([[100.0, 0.0, 0.0, 0.0]])
+    plans = []
+    for _ in range(6):
+        planner.last_scores = None
+        planner._normalised_action(FRAME)
+        plans.append(planner.last_scores is not None)
+    assert plans == [True, False, True, False, True, False]
+
+
+def test_a_risky_actor_plan_that_still_scores_best_keeps_the_actor(monkeypatch):
+    planner = shield_on_toy_model()
+    planner._z = torch.tensor([[100.0, 0.0, 0.0, 0.0]])
+    scores = torch.zeros(len(planner._commands))
+    scores[0] = 1.0  # the actor's own plan best, though the rehearsal calls it risky
+    monkeypatch.setattr(planner, "_plan_scores", lambda: (scores, 0.9))
+    assert planner._normalised_action(FRAME).tolist() == [[1.0, 0.0]] and planner.overrides == 0
+    scores[0], scores[3] = 0.0, 1.0  # another plan best: it runs
+    assert planner._normalised_action(FRAME).tolist() == [planner._commands[3].tolist()]
 
 
 def test_the_shield_threshold_is_part_of_the_trial_key():

@@ -268,8 +268,22 @@ def held_command_returns(model: ImaginationModel, actor: Actor, z0: torch.Tensor
     far (a predicted contact ends the return after its penalty), or 1 without
     `continuation_discount`. -> (N,). Used to plan at execution and by the diagnostics.
     `breakdown`, a dict, receives the same discounted sum split by term (N,) each: "goal",
-    "align", "obstacle" (eq. (2)'s weighted terms), "failure" (the penalty) and "critic"; and
-    "alive", the plan's probability of no predicted failure over the horizon."""
+    "align", "obstacle" (eq. (2)'s weighted terms), "failure" (the penalty) and "critic"."""
+    return held_command_rollout(model, actor, z0, waypoint0, commands, holds, weights, cfg, critic,
+                                continuation_discount, breakdown)[0]
+
+
+@torch.no_grad()
+def held_command_rollout(model: ImaginationModel, actor: Actor, z0: torch.Tensor, waypoint0: torch.Tensor,
+                         commands: torch.Tensor, holds: torch.Tensor, weights: tuple[float, float, float],
+                         cfg: RiderConfig, critic: Critic | None = None,
+                         continuation_discount: bool = True,
+                         breakdown: dict[str, torch.Tensor] | None = None
+                         ) -> tuple[torch.Tensor, torch.Tensor]:
+    """`held_command_returns`, and alive_H (N,): the product of every step's survival over the
+    horizon, the rehearsal's chance that the plan meets no predicted failure (all ones without
+    `continuation_discount`). An arc danger that looks past the step counts one obstacle on several
+    steps, so 1 - alive_H reads risk high rather than low."""
     z, wp, swept = z0, waypoint0, start_map(model, z0, cfg)
     total, alive = torch.zeros(len(z0)), torch.ones(len(z0))
     for t in range(cfg.horizon):
@@ -284,14 +298,12 @@ def held_command_returns(model: ImaginationModel, actor: Actor, z0: torch.Tensor
         if continuation_discount:
             alive = alive * terms["continuation"]
         z, wp = z_next, next_wp
-    if breakdown is not None:
-        breakdown["alive"] = alive
     if critic is not None:
         end_value = alive * cfg.gamma ** cfg.horizon * critic(z, goal_features(wp, cfg.goal_feature_range))
         total += end_value
         if breakdown is not None:
             breakdown["critic"] = end_value
-    return total
+    return total, alive
 
 
 def lambda_returns(reward: torch.Tensor, value: torch.Tensor, continuation: torch.Tensor, gamma: float,

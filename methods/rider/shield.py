@@ -5,14 +5,15 @@ step, whichever of 30 plans its rehearsal scores best, and stops where the model
 still above the actor's drive (docs/rider.md). Here the actor drives unless its own plan, rolled
 H steps through the frozen D_v as rider-select rolls it, keeps a probability of no predicted
 failure (the same survival eq. (2)'s failure term reads in training) below 1 - SHIELD_RISK;
-then the plan the rehearsal scores best (the actor's own among them) runs until the next plan.
-Same checkpoint, nothing trained.
+then the plan the rehearsal scores best (the actor's own among them) runs for the whole hold it
+was scored for (`SHIELD_COMMIT`; the first version ran it only until the next plan). Same
+checkpoint, nothing trained.
 
 Why: on the urban eval route the shipped actor turns right into a tree at 221 m in 5 of 5
 trials while its own model ranks a swerve left best there (docs/rider.md, "Measured: a second
 seed"); across 14 draws of that actor, the world model's ranking is the part that does not vary.
-Measured on the train section's worlds it validates at 7 of 12 goals, the actor alone 8 of 12,
-so it was not driven on eval (docs/rider.md, "Measured: a rehearsal shield").
+Measured on the train section's worlds, the first version validated at 7 of 12 goals, the actor
+alone at 8 of 12, so it was not driven on eval (docs/rider.md, "Measured: a rehearsal shield").
 """
 
 from __future__ import annotations
@@ -22,7 +23,7 @@ import torch
 from rider_bench.planner import Observation
 from rider_bench.rewards import FINAL_WEIGHTS
 
-from .rehearsal import held_command_returns
+from .rehearsal import held_command_rollout
 from .selection import RiderSelectPlanner
 
 # The shield acts when its rehearsal gives the actor's own plan a chance of failure above this
@@ -36,8 +37,10 @@ SHIELD_COMMIT = True
 
 
 class RiderShieldPlanner(RiderSelectPlanner):
-    """RIDER's actor; at each model step with a fresh frame, its plan is rehearsed, and if the
-    rehearsal foresees a failure the best-scored plan of rider-select's set runs instead."""
+    """RIDER's actor; at each model step with a fresh frame while the actor drives, its plan is
+    rehearsed, and if the rehearsal foresees a failure the best-scored plan of rider-select's set
+    runs instead, for its whole hold. For a checkpoint with several B_w members the rehearsal
+    reads the first member's actor and critic (as rider-select does), not the members' mean."""
 
     name = "rider-shield"
 
@@ -58,11 +61,10 @@ class RiderShieldPlanner(RiderSelectPlanner):
         """-> (the imagined return of every plan (K,), plan 0 the actor's own; P(failure) of the
         actor's plan within the horizon)."""
         n = len(self._commands)
-        parts: dict[str, torch.Tensor] = {}
-        scores = held_command_returns(self.nets.model, self.nets.actor, self._z.expand(n, -1),
-                                      self._waypoint.expand(n, -1), self._commands, self._holds,
-                                      FINAL_WEIGHTS, self.cfg, critic=self.nets.critic, breakdown=parts)
-        return scores, 1.0 - float(parts["alive"][0])
+        scores, alive = held_command_rollout(self.nets.model, self.nets.actor, self._z.expand(n, -1),
+                                             self._waypoint.expand(n, -1), self._commands, self._holds,
+                                             FINAL_WEIGHTS, self.cfg, critic=self.nets.critic)
+        return scores, 1.0 - float(alive[0])
 
     def _normalised_action(self, obs: Observation | None) -> torch.Tensor:
         dt = self._task.control_dt if self._task is not None else self._model_dt

@@ -7,7 +7,7 @@ for the shipped one; not in git).
 
 Run: .venv/bin/python benchmarks/rider_actor_refit.py [--checkpoint methods/checkpoints/rider.pt]
          [--fresh] [--updates 300] [--set actor_entropy=3e-3 ...] [--save OUT.pt]
-         [--trials 4 --world urban --section train] [--seed 0] [--last-episodes K]
+         [--trials 4 --world urban --section train] [--seed 0] [--last-episodes K] [--average-from N]
 
 It prints, before and after the refit, on 20 replay episodes (drawn from the same folder): the
 actor's mean speed command
@@ -84,6 +84,25 @@ def drive_trials(checkpoint: Path, world_name: str, section: str, trials: int) -
               f" {json.dumps(result.cause) if result.cause else ''}")
 
 
+def fit_with_weight_average(learner: Learner, buffer: ReplayBuffer, rng: np.random.Generator, updates: int,
+                            average_from: int, every: int = 10) -> None:
+    """`updates` behaviour updates; from update `average_from` on, the actor's weights are averaged
+    over a snapshot every `every` updates (equal weights, torch.optim.swa_utils), and the average
+    becomes the actor. The critic is left as fitted."""
+    from torch.optim.swa_utils import AveragedModel
+
+    plan = get_budget("full")
+    learner.fit_behavior(buffer, plan, FINAL_WEIGHTS, rng, updates=average_from)
+    average = AveragedModel(learner.nets.actor)
+    done = average_from
+    while done < updates:
+        step = min(every, updates - done)
+        learner.fit_behavior(buffer, plan, FINAL_WEIGHTS, rng, updates=step)
+        average.update_parameters(learner.nets.actor)
+        done += step
+    learner.nets.actor.load_state_dict(average.module.state_dict())
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--checkpoint", type=Path, default=Path("methods/checkpoints/rider.pt"))
@@ -100,6 +119,9 @@ def main() -> None:
     parser.add_argument("--last-episodes", type=int, default=0,
                         help="draw the 250 replay episodes from the run's newest K only (0: from all); "
                              "the trainer's final stages see its buffer, the newest 200,000 frames")
+    parser.add_argument("--average-from", type=int, default=0,
+                        help="after this many updates, the actor's weights averaged (torch's SWA "
+                             "AveragedModel) over a snapshot every 10 updates to the end (0: off)")
     parser.add_argument("--world", default="urban")
     parser.add_argument("--section", default="train")
     args = parser.parse_args()
@@ -117,7 +139,10 @@ def main() -> None:
     probe = [load_episode(paths[i]) for i in rng.choice(len(paths), min(20, len(paths)), replace=False)]
     print(json.dumps({"before": actor_report(nets, probe)}))
     learner = Learner(nets, torch.Generator().manual_seed(args.seed))
-    learner.fit_behavior(buffer, get_budget("full"), FINAL_WEIGHTS, rng, updates=args.updates)
+    if args.average_from <= 0:
+        learner.fit_behavior(buffer, get_budget("full"), FINAL_WEIGHTS, rng, updates=args.updates)
+    else:
+        fit_with_weight_average(learner, buffer, rng, args.updates, args.average_from)
     print(json.dumps({f"after {args.updates} updates": actor_report(nets, probe)}))
     if args.save or args.trials:
         out = args.save or Path("results/scratch/rider_actor_refit.pt")

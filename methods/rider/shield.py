@@ -6,14 +6,15 @@ still above the actor's drive (docs/rider.md). Here the actor drives unless its 
 H steps through the frozen D_v as rider-select rolls it, keeps a probability of no predicted
 failure (the same survival eq. (2)'s failure term reads in training) below 1 - SHIELD_RISK;
 then the plan the rehearsal scores best (the actor's own among them) runs for the whole hold it
-was scored for (`SHIELD_COMMIT`; the first version ran it only until the next plan). Same
-checkpoint, nothing trained.
+was scored for with `SHIELD_COMMIT`, else until the next plan (the default). Same checkpoint,
+nothing trained.
 
 Why: on the urban eval route the shipped actor turns right into a tree at 221 m in 5 of 5
 trials while its own model ranks a swerve left best there (docs/rider.md, "Measured: a second
 seed"); across 14 draws of that actor, the world model's ranking is the part that does not vary.
-Measured on the train section's worlds, the first version validated at 7 of 12 goals, the actor
-alone at 8 of 12, so it was not driven on eval (docs/rider.md, "Measured: a rehearsal shield").
+Measured on the train section's worlds, it validates at 7 of 12 goals (committed to its plans,
+1 of 12), the actor alone at 8 of 12, so it was not driven on eval (docs/rider.md, "Measured: a
+rehearsal shield").
 """
 
 from __future__ import annotations
@@ -31,16 +32,18 @@ from .selection import RiderSelectPlanner
 # any trial of this planner ran, not tuned.
 SHIELD_RISK = 0.5
 # Whether an overruling plan runs for the whole hold it was scored for (2 s) before the shield
-# plans again. Off, the first version planned again at the next model step: near a trunk the risk
-# flickered between plans and the override ran one step at a time (docs/rider.md).
-SHIELD_COMMIT = True
+# plans again. Off (the first version) it plans again at the next model step: near a trunk the
+# risk flickered between plans and the override ran one step at a time; on, a command held blind
+# for 2 s drove into what later frames showed (validation 7 and 1 of 12 goals; docs/rider.md).
+SHIELD_COMMIT = False
 
 
 class RiderShieldPlanner(RiderSelectPlanner):
     """RIDER's actor; at each model step with a fresh frame while the actor drives, its plan is
     rehearsed, and if the rehearsal foresees a failure the best-scored plan of rider-select's set
-    runs instead, for its whole hold. For a checkpoint with several B_w members the rehearsal
-    reads the first member's actor and critic (as rider-select does), not the members' mean."""
+    runs instead (for its whole hold with SHIELD_COMMIT). For a checkpoint with several B_w
+    members the rehearsal reads the first member's actor and critic (as rider-select does), not
+    the members' mean."""
 
     name = "rider-shield"
 

@@ -86,9 +86,10 @@ def drive_trials(checkpoint: Path, world_name: str, section: str, trials: int) -
 
 def fit_with_weight_average(learner: Learner, buffer: ReplayBuffer, rng: np.random.Generator, updates: int,
                             average_from: int, every: int = 10) -> None:
-    """`updates` behaviour updates; from update `average_from` on, the actor's weights are averaged
-    over a snapshot every `every` updates (equal weights, torch.optim.swa_utils), and the average
-    becomes the actor. The critic is left as fitted."""
+    """`updates` behaviour updates; after update `average_from`, the actor's weights are averaged
+    over a snapshot after every `every` more updates (equal weights, torch.optim.swa_utils; the
+    first snapshot at average_from + every), and the average becomes the actor. The critic is left
+    as fitted."""
     from torch.optim.swa_utils import AveragedModel
 
     plan = get_budget("full")
@@ -121,7 +122,8 @@ def main() -> None:
                              "the trainer's final stages see its buffer, the newest 200,000 frames")
     parser.add_argument("--average-from", type=int, default=0,
                         help="after this many updates, the actor's weights averaged (torch's SWA "
-                             "AveragedModel) over a snapshot every 10 updates to the end (0: off)")
+                             "AveragedModel) over a snapshot after every 10 more updates to the end "
+                             "(0: off)")
     parser.add_argument("--world", default="urban")
     parser.add_argument("--section", default="train")
     args = parser.parse_args()

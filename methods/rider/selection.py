@@ -20,7 +20,7 @@ from rider_bench.rewards import FINAL_WEIGHTS
 from .behavior import Actor, Critic
 from .config import RiderConfig
 from .planner import RiderPlanner
-from .rehearsal import held_command_returns
+from .rehearsal import held_command_rollout
 from .world_model import WorldModel
 
 # Normalised (v, omega) of the candidate commands: v = -1 stands still, 1 is full speed.
@@ -49,8 +49,16 @@ def score_plans(model: WorldModel, actor: Actor, critic: Critic, z0: torch.Tenso
     """Imagined return of each plan from one encoded frame z0 (1, q), waypoint (1, 2): plan k
     holds commands[k] for holds[k] model steps, then follows the actor's mean, and the critic
     values where it ends (`rehearsal.held_command_returns`) -> (K,)."""
+    return rehearse_plans(model, actor, critic, z0, waypoint0, commands, holds, cfg, weights)[0]
+
+
+def rehearse_plans(model: WorldModel, actor: Actor, critic: Critic, z0: torch.Tensor,
+                   waypoint0: torch.Tensor, commands: torch.Tensor, holds: torch.Tensor, cfg: RiderConfig,
+                   weights: tuple[float, float, float] = FINAL_WEIGHTS) -> tuple[torch.Tensor, torch.Tensor]:
+    """`score_plans`, and each plan's chance of no predicted failure over the horizon (K,)
+    (`rehearsal.held_command_rollout`)."""
     n = len(commands)
-    return held_command_returns(model, actor, z0.expand(n, -1), waypoint0.expand(n, -1), commands, holds,
+    return held_command_rollout(model, actor, z0.expand(n, -1), waypoint0.expand(n, -1), commands, holds,
                                 weights, cfg, critic=critic)
 
 
@@ -76,17 +84,28 @@ class RiderSelectPlanner(RiderPlanner):
         self._plan = None
         self._since_plan = float("inf")
 
+    def _plan_due(self, obs: Observation | None) -> bool:
+        """Plan at most once per model step (the step the rehearsal is made of), on a frame."""
+        return obs is not None and self._since_plan >= self._model_dt - 1e-9
+
+    def _plan_running(self) -> bool:
+        return self._plan is not None and self._since_plan < self._plan[1] * self._model_dt - 1e-9
+
+    def _choose_plan(self) -> tuple[torch.Tensor, int] | None:
+        """-> (command (1, 2), model steps it is held) of the best-scored plan; hold 0 (the actor's
+        own) hands back to the actor."""
+        scores = score_plans(self.nets.model, self.nets.actor, self.nets.critic, self._z,
+                             self._waypoint, self._commands, self._holds, self.cfg)
+        self.last_scores = scores
+        best = int(torch.argmax(scores))
+        return self._commands[best][None], int(self._holds[best])
+
     def _normalised_action(self, obs: Observation | None) -> torch.Tensor:
         dt = self._task.control_dt if self._task is not None else self._model_dt
         self._since_plan += dt
-        # Plan at most once per model step (the step the rehearsal is made of), on a frame.
-        if obs is not None and self._since_plan >= self._model_dt - 1e-9:
-            scores = score_plans(self.nets.model, self.nets.actor, self.nets.critic, self._z,
-                                 self._waypoint, self._commands, self._holds, self.cfg)
-            best = int(torch.argmax(scores))
-            self._plan = (self._commands[best][None], int(self._holds[best]))
+        if self._plan_due(obs):
+            self._plan = self._choose_plan()
             self._since_plan = 0.0
-            self.last_scores = scores
-        if self._plan is not None and self._since_plan < self._plan[1] * self._model_dt - 1e-9:
+        if self._plan_running():
             return self._plan[0]
         return super()._normalised_action(obs)

@@ -22,10 +22,8 @@ from __future__ import annotations
 import torch
 
 from rider_bench.planner import Observation
-from rider_bench.rewards import FINAL_WEIGHTS
 
-from .rehearsal import held_command_rollout
-from .selection import RiderSelectPlanner
+from .selection import RiderSelectPlanner, rehearse_plans
 
 # The shield acts when its rehearsal gives the actor's own plan a chance of failure above this
 # within the horizon (2 s). 0.5, the issue's threshold for a foreseen collision: fixed before
@@ -63,24 +61,21 @@ class RiderShieldPlanner(RiderSelectPlanner):
     def _plan_scores(self) -> tuple[torch.Tensor, float]:
         """-> (the imagined return of every plan (K,), plan 0 the actor's own; P(failure) of the
         actor's plan within the horizon)."""
-        n = len(self._commands)
-        scores, alive = held_command_rollout(self.nets.model, self.nets.actor, self._z.expand(n, -1),
-                                             self._waypoint.expand(n, -1), self._commands, self._holds,
-                                             FINAL_WEIGHTS, self.cfg, critic=self.nets.critic)
+        scores, alive = rehearse_plans(self.nets.model, self.nets.actor, self.nets.critic, self._z,
+                                       self._waypoint, self._commands, self._holds, self.cfg)
         return scores, 1.0 - float(alive[0])
 
-    def _normalised_action(self, obs: Observation | None) -> torch.Tensor:
-        dt = self._task.control_dt if self._task is not None else self._model_dt
-        self._since_plan += dt
-        running = self._plan is not None and self._since_plan < self._plan[1] * self._model_dt - 1e-9
-        if obs is not None and self._since_plan >= self._model_dt - 1e-9 and not (SHIELD_COMMIT and running):
-            scores, risk = self._plan_scores()
-            self.last_scores, self.last_risk, self._since_plan = scores, risk, 0.0
-            self._plan = None
-            best = int(torch.argmax(scores))
-            if risk > SHIELD_RISK and best != 0:  # plan 0, the actor's own, may still score best
-                self._plan = (self._commands[best][None], int(self._holds[best]))
-                self.overrides += 1
-        if self._plan is not None and self._since_plan < self._plan[1] * self._model_dt - 1e-9:
-            return self._plan[0]
-        return super(RiderSelectPlanner, self)._normalised_action(obs)
+    def _plan_due(self, obs: Observation | None) -> bool:
+        # A committed override is not rehearsed again until its hold is over.
+        return super()._plan_due(obs) and not (SHIELD_COMMIT and self._plan_running())
+
+    def _choose_plan(self) -> tuple[torch.Tensor, int] | None:
+        """The best-scored plan if the actor's own is risky and another scores better; else None
+        (the actor drives)."""
+        scores, risk = self._plan_scores()
+        self.last_scores, self.last_risk = scores, risk
+        best = int(torch.argmax(scores))
+        if risk > SHIELD_RISK and best != 0:  # plan 0, the actor's own, may still score best
+            self.overrides += 1
+            return self._commands[best][None], int(self._holds[best])
+        return None

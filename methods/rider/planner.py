@@ -20,6 +20,7 @@ from rider_bench.planner import Action, Observation, Task
 from .behavior import normalise_action, scale_action
 from .checkpoint import load_checkpoint
 from .features import encoder_inputs, frame_arrays, goal_features
+from .latent import Gaussian
 from .world_model import move_waypoint
 
 DEFAULT_CHECKPOINT = Path(__file__).resolve().parent.parent / "checkpoints" / "rider.pt"
@@ -72,6 +73,23 @@ class RiderPlanner:
             return self.nets.actor.mode(self._z, goal)
         return torch.stack([actor.mode(self._z, goal) for actor, _ in self.nets.members()]).mean(dim=0)
 
+    def _on_frame(self, posterior: Gaussian, control_dt: float) -> None:
+        """A frame arrived: z is T_u's mean (the paper's execution); a subclass may fuse it."""
+        del control_dt
+        self._z = posterior.mean
+        self._pending = 0.0
+
+    def _advance(self) -> Gaussian | None:
+        """Emulated rehearsal between frames: D_v's mean and the motion head move (z, g) on by
+        every whole model period pending -> D_v's last Gaussian (None if no step was due)."""
+        model, prior = self.nets.model, None
+        while self._pending >= self._model_dt - 1e-9:
+            self._waypoint = move_waypoint(self._waypoint, model.displacement(self._z, self._last))
+            prior = model.dynamics(self._z, self._last)
+            self._z = prior.mean
+            self._pending -= self._model_dt
+        return prior
+
     @torch.inference_mode()
     def act(self, obs: Observation | None) -> Action:
         model, cfg = self.nets.model, self.cfg
@@ -80,18 +98,13 @@ class RiderPlanner:
             f = frame_arrays(obs)
             image, grid, state = encoder_inputs(f.rgb[None], f.depth[None], f.elevation[None], f.known[None],
                                                 f.state[None], cfg.depth_range, cfg.elevation_scale)
-            self._z = model.encode(image, grid, state).mean
+            self._on_frame(model.encode(image, grid, state), control_dt)
             self._waypoint = torch.as_tensor(f.waypoint, dtype=torch.float32)[None]
-            self._pending = 0.0
         elif self._z is None:
             return Action(0.0, 0.0)  # no frame yet: stand still
         else:
             self._pending += control_dt
-            # Emulated rehearsal between frames: D_v's mean and the motion head move (z, g) on.
-            while self._pending >= self._model_dt - 1e-9:
-                self._waypoint = move_waypoint(self._waypoint, model.displacement(self._z, self._last))
-                self._z = model.dynamics(self._z, self._last).mean
-                self._pending -= self._model_dt
+            self._advance()
         action = self._normalised_action(obs)[0]
         v_max, w_max = self._limits()
         v, omega = scale_action(action, cfg.max_speed, cfg.max_omega, cfg.reverse_fraction).tolist()

@@ -85,3 +85,14 @@ def test_between_frames_the_belief_is_d_v_s_and_a_reset_forgets_it():
     planner.reset(None, 1)
     planner._on_frame(posterior(7.0), FRAME_DT)
     assert torch.equal(planner._z, torch.full((1, 4), 7.0))
+
+
+def test_at_two_frames_a_model_step_the_frame_between_steps_moves_the_belief_a_third_of_the_way():
+    planner = on_toy_model(RiderFilterPlanner)
+    # the first frame, one between steps, one with a D_v step (0 + 1, fused with 0)
+    for value in (0.0, 0.0, 0.0):
+        planner._on_frame(posterior(value), FRAME_DT)
+    assert torch.allclose(planner._z, torch.full((1, 4), 0.5))
+    assert torch.allclose(planner._belief_std, torch.full((1, 4), 0.5 / 2**0.5))
+    planner._on_frame(posterior(3.5), FRAME_DT)  # no step due: the belief (std 0.354) against the frame (0.5)
+    assert torch.allclose(planner._z, torch.full((1, 4), 0.5 + (3.5 - 0.5) / 3))

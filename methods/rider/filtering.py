@@ -8,11 +8,14 @@ posterior are multiplied, as a Kalman filter's update does with two diagonal Gau
 belief's std is the product's, and a D_v step replaces it by D_v's own. Same checkpoint, same
 actor, nothing trained.
 
-Why (docs/rider.md, "Measured: the latent filtered"): near a tree trunk the shipped actor's
-commands swing between hard left and hard right from frame to frame while it creeps into the
-trunk, and T_u's mean moves 4.6 (median norm) from one 15-Hz frame to the next, more than D_v's
-one-step prediction misses it by (4.2). On the shipped checkpoint every std of T_u and D_v sits at
-its ceiling (0.5), so the product weighs the two alike: each frame moves the belief half way.
+Why (docs/rider.md, "Measured: the latent filtered"): near a tree trunk the commands of the
+shipped networks (traced under rider-shield, the actor driving most frames) swing between hard
+left and hard right from frame to frame while the robot creeps into the trunk, and over one model
+step D_v's prediction misses the next frame's z by less (5.96, median norm) than the previous
+frame's z does (6.83). On the shipped checkpoint every std of T_u and D_v sits at its ceiling
+(0.5), so in effect the product is a fixed blend: a frame where a D_v step is due moves the belief
+half way, the frame between (15-Hz frames, 7.5-Hz model) a third of the way. Validated at the
+actor's 8 of 12 and 10 of 10 protocol failures: not in the tables.
 """
 
 from __future__ import annotations

@@ -48,7 +48,7 @@ def score_plans(model: WorldModel, actor: Actor, critic: Critic, z0: torch.Tenso
                 weights: tuple[float, float, float] = FINAL_WEIGHTS) -> torch.Tensor:
     """Imagined return of each plan from one encoded frame z0 (1, q), waypoint (1, 2): plan k
     holds commands[k] for holds[k] model steps, then follows the actor's mean, and the critic
-    values where it ends (`rehearsal.held_command_returns`) -> (K,)."""
+    values where it ends (`rehearse_plans`' returns) -> (K,)."""
     return rehearse_plans(model, actor, critic, z0, waypoint0, commands, holds, cfg, weights)[0]
 
 

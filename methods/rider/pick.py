@@ -4,11 +4,13 @@ section's worlds: the candidate stage (`validation.py`) widened across seeds and
 Why: a run's stage scores 6 candidates on 12 trials (the section's first 6 worlds x 2 seeds), and
 draws that score alike there still differ on eval (docs/rider.md, "Measured: the final actor picked
 on the train section's worlds"): 12 trials is a small sample. Here every candidate of the given runs
-is first scored on its own run's 12 stage trials (stored, so not rerun); the `finalists` best go on
-to the section's next worlds (`variants` in all, the same trial seeds), and the one with the most
-goals over all of them, then the longest mean distance, is kept. Trials are stored in each run's
-own validation store (`trainer.candidate_folder`), so a stopped pick resumes without rerunning one.
-Never the eval section.
+is first scored on its own run's stage trials (the section's first 6 worlds x 2 seeds, stored by the
+stage, so not rerun when `world` is the run's training world); the `finalists` best go on to the
+section's next worlds (`variants` in all, the same trial seeds), and the one with the most goals
+over all of them, then the longest mean distance, then the earlier in `runs` and the lower
+candidate number, is kept. Trials are stored in each run's own validation store
+(`trainer.candidate_folder`), so a stopped pick resumes without rerunning one. Never the eval
+section.
 
     python -m rider_bench.methods.rider.pick --runs A/rider.pt B/rider.pt C/rider.pt --out picked.pt
 """
@@ -17,74 +19,96 @@ from __future__ import annotations
 
 import argparse
 import json
+import re
 import sys
 from dataclasses import dataclass
 from pathlib import Path
 
 from rider_bench.errors import UserError
+from rider_bench.registry import PlannerLoadError
 
 from .checkpoint import load_checkpoint, save_checkpoint
 from .config import BUDGETS
 from .trainer import candidate_folder
 from .validation import CandidateScore, best, score_candidate
 
+RUN_COUNTS = ("seed", "episodes", "model_updates", "behavior_updates")  # what `candidate_of` records
+
 
 @dataclass(frozen=True)
 class Candidate:
     run: Path  # the run's checkpoint; its candidates lie in `candidate_folder(run)`
+    number: int  # candidate_<number>.pt of that run (0: the run's own final actor)
     file: Path
-    stage: CandidateScore  # on the run's own stage trials
+    stage: CandidateScore  # on the run's own stage trials; its index is the place in the pool
     wide: CandidateScore | None = None  # on all `variants` worlds (finalists only)
 
     def as_dict(self) -> dict:
-        return {"run": str(self.run), "file": str(self.file), "stage": self.stage.as_dict(),
-                "wide": self.wide.as_dict() if self.wide else None}
+        def score(s: CandidateScore | None) -> dict | None:
+            if s is None:
+                return None
+            return {"goals": s.goals, "trials": s.trials, "mean_distance": s.mean_distance}
+        return {"run": str(self.run), "candidate": self.number, "file": str(self.file),
+                "stage": score(self.stage), "wide": score(self.wide)}
 
 
-def candidate_files(run: Path) -> list[Path]:
+def candidate_files(run: Path) -> list[tuple[int, Path]]:
+    """A finished stage's candidate files, by number; stale files of an earlier run are refused."""
     folder = candidate_folder(run)
-    files = sorted(folder.glob("candidate_*.pt"), key=lambda p: int(p.stem.split("_")[1]))
-    if not files:
-        raise UserError(f"no candidates beside {run} (in {folder}): run its stage first with "
+    if not run.is_file():
+        raise UserError(f"run checkpoint not found: {run}")
+    meta = load_checkpoint(run).meta
+    if not meta.get("final_candidates"):
+        raise UserError(f"{run} has no finished candidate stage: run it first with "
                         f"`rider-bench train rider --budget validated --resume {run}`")
-    return files
+    numbered = sorted((int(m.group(1)), f) for f in folder.glob("candidate_*.pt")
+                      if (m := re.fullmatch(r"candidate_(\d+)\.pt", f.name)))
+    if len(numbered) != meta["final_candidates"]:
+        raise UserError(f"{folder} holds {len(numbered)} candidate files, {run}'s stage made "
+                        f"{meta['final_candidates']}")
+    run_counts = {key: meta.get(key) for key in RUN_COUNTS}
+    for _, file in numbered:  # stages before 21 Dec wrote no `candidate_of`: those are taken as found
+        made_by = load_checkpoint(file).meta.get("candidate_of")
+        if made_by is not None and made_by != run_counts:
+            raise UserError(f"{file} was not made by {run}'s stage (another run wrote that folder)")
+    return numbered
 
 
-def pick(runs: list[Path], finalists: int = 5, variants: int = 12, trials: int | None = None,
-         world: str = "urban", section: str = "train",
-         progress: bool = True) -> tuple[Candidate, list[Candidate]]:
+def pick(runs: list[Path], finalists: int = 5, variants: int = 12, world: str = "urban",
+         section: str = "train", progress: bool = True) -> tuple[Candidate, list[Candidate]]:
     """Score, then widen the `finalists` best; returns the kept candidate and every candidate."""
     stage = BUDGETS["validated"]
-    trials = stage.validation_trials if trials is None else trials
-    if variants < stage.validation_variants:
-        raise UserError(f"--variants {variants}: at least the stage's {stage.validation_variants} worlds")
+    trials = stage.validation_trials
+    if variants <= stage.validation_variants:
+        raise UserError(f"--variants {variants}: more than the stage's {stage.validation_variants} worlds")
     if finalists < 1:
         raise UserError("--finalists must be at least 1")
     pool: list[Candidate] = []
     for run in runs:
         store = candidate_folder(run) / "validation.sqlite"
-        for file in candidate_files(run):
+        for number, file in candidate_files(run):
             score = score_candidate(len(pool), file, world, section, stage.validation_variants, trials,
                                     store, stage.validation_seconds, progress)
-            pool.append(Candidate(run, file, score))
+            pool.append(Candidate(run, number, file, score))
     ranked = sorted(pool, key=lambda c: (c.stage.goals, c.stage.mean_distance, -c.stage.index), reverse=True)
     widened = []
     for cand in ranked[:finalists]:
         store = candidate_folder(cand.run) / "validation.sqlite"
         wide = score_candidate(cand.stage.index, cand.file, world, section, variants, trials, store,
                                stage.validation_seconds, progress)
-        widened.append(Candidate(cand.run, cand.file, cand.stage, wide))
+        widened.append(Candidate(cand.run, cand.number, cand.file, cand.stage, wide))
         if progress:
             print(f"rider pick: {cand.file}: {cand.stage.goals} of {cand.stage.trials} on its stage, "
                   f"{wide.goals} of {wide.trials} on {variants} worlds ({wide.mean_distance:.1f} m a trial)")
-    kept_score = best([c.wide for c in widened])
+    kept_score = best([c.wide for c in widened])  # its index is the pool's: ties go to the earlier
     kept = next(c for c in widened if c.wide is kept_score)
     by_index = {c.stage.index: c for c in widened}
     return kept, [by_index.get(c.stage.index, c) for c in pool]
 
 
 def write_pick(kept: Candidate, out: Path, variants: int, everyone: list[Candidate]) -> Path:
-    """The kept candidate saved as a plain checkpoint that records where it came from."""
+    """The kept candidate saved as a checkpoint that records where it came from (as a candidate file,
+    it carries no stage of its own: `--budget validated --resume` on it would run one)."""
     nets = load_checkpoint(kept.file)
     meta = {k: v for k, v in nets.meta.items() if k not in ("candidate", "candidate_of")}
     nets.meta = {**meta, "picked_from": str(kept.file), "pick_variants": variants,
@@ -102,13 +126,12 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--out", type=Path, required=True, help="where the kept candidate is written")
     parser.add_argument("--finalists", type=int, default=5)
     parser.add_argument("--variants", type=int, default=12, help="the train section's first K worlds")
-    parser.add_argument("--trials", type=int, default=None, help="trial seeds per world (the stage's: 2)")
-    parser.add_argument("--world", default="urban")
+    parser.add_argument("--world", default="urban", help="the runs' training world (its train section)")
     args = parser.parse_args(argv)
     try:
-        kept, everyone = pick(args.runs, args.finalists, args.variants, args.trials, args.world)
+        kept, everyone = pick(args.runs, args.finalists, args.variants, args.world)
         report = write_pick(kept, args.out, args.variants, everyone)
-    except UserError as exc:
+    except (UserError, PlannerLoadError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         raise SystemExit(2) from None
     print(f"rider pick: kept {kept.file} ({kept.wide.goals} of {kept.wide.trials} goals, "

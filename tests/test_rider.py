@@ -497,6 +497,19 @@ def test_stop_diagnosis_scores_every_command_from_the_shipped_checkpoint(select)
     assert never_stopped["stopped_frames"] == 0 and never_stopped["commands"] == {}
 
 
+def test_stop_diagnosis_drives_the_generated_world_it_is_given():
+    from rider_bench.methods.rider.stop_diagnosis import drive
+    from rider_bench.worlds.variants import load_variant
+
+    starts = []
+    for variant in (0, 1):
+        _, rec = drive("urban", seconds=0.5, checkpoint=None, section="train", variant=variant)
+        route = np.asarray(load_variant("urban", "train", variant).route)
+        assert np.hypot(*(rec.arrays["pose"][0][:2] - route[0][:2])) < 2.0  # at that world's start
+        starts.append(route[0][:2])
+    assert np.hypot(*(starts[0] - starts[1])) > 5.0  # two different worlds
+
+
 def test_residual_dynamics_starts_near_the_identity_and_older_checkpoints_load_as_direct():
     from rider_bench.methods.rider.dynamics import DynamicsInference
 

@@ -28,12 +28,13 @@ STOPPED_SPEED = 0.05  # m/s
 
 
 def drive(world_name: str, seconds: float, checkpoint: str | None, select: bool = False,
-          section: str = "eval", planner_class=None):
+          section: str = "eval", planner_class=None, variant: int = 0):
     """One episode of the planner (`rider`, `rider-select` with `select`, or `planner_class`, a
-    RiderPlanner subclass) on the section's route at the training rates -> (planner, record)."""
+    RiderPlanner subclass) on the route of the section's world `variant` (0: its own; then the
+    generated ones, as `rider-bench run --variants`) at the training rates -> (planner, record)."""
     from rider_bench.sim.episode import Episode
     from rider_bench.trial import EpisodeConfig
-    from rider_bench.worlds.generate import load_world
+    from rider_bench.worlds.variants import load_variant
 
     from .data import record_episode
     from .planner import RiderPlanner
@@ -51,7 +52,7 @@ def drive(world_name: str, seconds: float, checkpoint: str | None, select: bool 
         def act(self, obs):
             return planner.act(obs)
 
-    episode = Episode(load_world(world_name, section=section),
+    episode = Episode(load_variant(world_name, section, variant),
                       EpisodeConfig(obs_hz=cfg.model_hz, control_hz=cfg.collect_control_hz,
                                     max_speed=cfg.max_speed, max_omega=cfg.max_omega), seed=0)
     try:
@@ -109,9 +110,11 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--checkpoint", default=None)
     parser.add_argument("--section", default="eval", choices=["train", "eval"])
     parser.add_argument("--select", action="store_true", help="drive rider-select instead of rider")
+    parser.add_argument("--variant", type=int, default=0, help="the section's world (0: its own route)")
     args = parser.parse_args(argv)
     torch.set_num_threads(1)
-    planner, rec = drive(args.world, args.seconds, args.checkpoint, args.select, args.section)
+    planner, rec = drive(args.world, args.seconds, args.checkpoint, args.select, args.section,
+                         variant=args.variant)
     print(json.dumps(score_stopped_frames(planner, rec), indent=2))
 
 

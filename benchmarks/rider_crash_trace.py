@@ -37,12 +37,13 @@ def main() -> None:
     parser.add_argument("--section", default="train", choices=["train", "eval"])
     parser.add_argument("--seconds", type=float, default=200.0)
     parser.add_argument("--frames", type=int, default=12)
+    parser.add_argument("--variant", type=int, default=0, help="the section's world (0: its own route)")
     parser.add_argument("--ensemble", action="store_true",
                         help="drive rider-ensemble; print its members' scores")
     args = parser.parse_args()
     torch.set_num_threads(1)
     planner, rec = drive(args.world, args.seconds, args.checkpoint, False, args.section,
-                         RiderEnsemblePlanner if args.ensemble else None)
+                         RiderEnsemblePlanner if args.ensemble else None, variant=args.variant)
     cfg, nets = planner.cfg, planner.nets
     print(f"{rec.reason} after {rec.progress:.1f} m of route progress, {rec.length} frames")
     z = episode_latents(nets, rec)

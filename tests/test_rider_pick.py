@@ -83,7 +83,7 @@ def test_bad_runs_and_options_are_one_line_user_errors(tmp_path, capsys):
     with pytest.raises(UserError, match="no finished candidate stage"):
         pick_module.pick(unstaged, progress=False)
     runs = _runs(tmp_path / "b", [2])
-    with pytest.raises(UserError, match="more than the stage's 6 worlds"):
+    with pytest.raises(UserError, match="must be more than the stage's 6 worlds"):
         pick_module.pick(runs, variants=6, progress=False)
     with pytest.raises(UserError, match="at least 1"):
         pick_module.pick(runs, finalists=0, progress=False)

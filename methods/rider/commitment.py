@@ -1,14 +1,15 @@
 """RIDER's actor with its turn direction held once it turns hard: `rider-commit`.
 
-Why (docs/rider.md, "Measured: the turn direction held"): three of the traced crashes end in the
-same indecision. Close to an obstacle the actor's mean turn changes sign from one frame to the
-next (eval world 1: +0.40, -0.03, -1.01, +0.36, +0.80, -0.96 rad/s), so the robot neither stops nor
-goes round and creeps into it; a rehearsal shield only added a third voice, and a filtered latent
-did not settle it. A skid-steer creeping at an obstacle clears it if it keeps turning the same
-way, so here, while the actor commands less than `SLOW_SPEED`, a hard turn (at least `HARD_TURN` of
-the turn limit) sets a direction that holds for `HOLD_S` seconds after the actor's last hard turn
-that way; within that time a turn the other way is mirrored into the held direction, at the actor's
-magnitude and speed. At or above `SLOW_SPEED` the direction is dropped. Same checkpoint, same
+Why (docs/rider.md, "Measured: the turn direction held"): two of the traced crashes (eval world 1,
+the train route's trunks) end in the same indecision at a creep. Close to an obstacle the actor's
+mean turn changes sign from one frame to the next (eval world 1: +0.40, -0.03, -1.01, +0.36, +0.80,
+-0.96 rad/s), so the robot neither stops nor goes round and creeps into it; a rehearsal shield only
+added a third voice, and a filtered latent did not settle it. A skid-steer creeping at an obstacle
+clears it if it keeps turning the same way, so here, while the actor commands less than
+`SLOW_SPEED` (either way), a hard turn (at least `HARD_TURN` of the turn limit) sets a direction
+that holds for `HOLD_S` seconds after the actor's last hard turn that way; within that time a turn
+the other way is mirrored into the held direction, at the actor's magnitude and speed. At or above
+`SLOW_SPEED` the direction is dropped. Same checkpoint, same
 actor, nothing trained; D_v steps with the command executed.
 
 The constants were fixed before any trial of this version ran. Half the turn limit is "hard"; one
@@ -67,9 +68,10 @@ class RiderCommitPlanner(RiderPlanner):
         control_dt = self._task.control_dt if self._task is not None else self._model_dt
         w_max = self._limits()[1]
         self._held_for += control_dt
-        if self._direction != 0 and (self._held_for > HOLD_S or action.v >= SLOW_SPEED):
+        fast = abs(action.v) >= SLOW_SPEED  # a creep either way (the shipped actor is forward-only)
+        if self._direction != 0 and (self._held_for > HOLD_S or fast):
             self._direction = 0
-        if action.v >= SLOW_SPEED:
+        if fast:
             return action
         hard = abs(action.omega) >= HARD_TURN * w_max
         omega, self._direction, renewed = held_turn(action.omega, self._direction, hard)

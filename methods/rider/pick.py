@@ -80,7 +80,8 @@ def pick(runs: list[Path], finalists: int = 5, variants: int = 12, world: str = 
     stage = BUDGETS["validated"]
     trials = stage.validation_trials
     if variants <= stage.validation_variants:
-        raise UserError(f"--variants {variants}: more than the stage's {stage.validation_variants} worlds")
+        raise UserError(f"--variants {variants}: must be more than the stage's "
+                        f"{stage.validation_variants} worlds")
     if finalists < 1:
         raise UserError("--finalists must be at least 1")
     pool: list[Candidate] = []

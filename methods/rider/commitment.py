@@ -9,8 +9,8 @@ clears it if it keeps turning the same way, so here, while the actor commands le
 `SLOW_SPEED` (either way), a hard turn (at least `HARD_TURN` of the turn limit) sets a direction
 that holds for `HOLD_S` seconds after the actor's last hard turn that way; within that time a turn
 the other way is mirrored into the held direction, at the actor's magnitude and speed. At or above
-`SLOW_SPEED` the direction is dropped. Same checkpoint, same
-actor, nothing trained; D_v steps with the command executed.
+`SLOW_SPEED` the direction is dropped. Same checkpoint, same actor, nothing trained; D_v steps
+with the command executed.
 
 The constants were fixed before any trial of this version ran. Half the turn limit is "hard"; one
 second at the turn limit (2 rad/s) turns the body about 115 degrees, from facing an obstacle to
@@ -65,15 +65,13 @@ class RiderCommitPlanner(RiderPlanner):
 
     def act(self, obs: Observation | None) -> Action:
         action = super().act(obs)
-        control_dt = self._task.control_dt if self._task is not None else self._model_dt
-        w_max = self._limits()[1]
-        self._held_for += control_dt
+        self._held_for += self._control_dt()
         fast = abs(action.v) >= SLOW_SPEED  # a creep either way (the shipped actor is forward-only)
         if self._direction != 0 and (self._held_for > HOLD_S or fast):
             self._direction = 0
         if fast:
             return action
-        hard = abs(action.omega) >= HARD_TURN * w_max
+        hard = abs(action.omega) >= HARD_TURN * self._limits()[1]
         omega, self._direction, renewed = held_turn(action.omega, self._direction, hard)
         if renewed:
             self._held_for = 0.0

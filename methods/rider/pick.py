@@ -29,10 +29,8 @@ from rider_bench.registry import PlannerLoadError
 
 from .checkpoint import load_checkpoint, save_checkpoint
 from .config import BUDGETS
-from .trainer import candidate_folder
-from .validation import CandidateScore, best, score_candidate
-
-RUN_COUNTS = ("seed", "episodes", "model_updates", "behavior_updates")  # what `candidate_of` records
+from .trainer import candidate_folder, run_identity, validation_store
+from .validation import CandidateScore, best, rank_key, score_candidate
 
 
 @dataclass(frozen=True)
@@ -66,7 +64,7 @@ def candidate_files(run: Path) -> list[tuple[int, Path]]:
     if len(numbered) != meta["final_candidates"]:
         raise UserError(f"{folder} holds {len(numbered)} candidate files, {run}'s stage made "
                         f"{meta['final_candidates']}")
-    run_counts = {key: meta.get(key) for key in RUN_COUNTS}
+    run_counts = run_identity(meta)
     for _, file in numbered:  # stages before 21 Dec wrote no `candidate_of`: those are taken as found
         made_by = load_checkpoint(file).meta.get("candidate_of")
         if made_by is not None and made_by != run_counts:
@@ -86,17 +84,15 @@ def pick(runs: list[Path], finalists: int = 5, variants: int = 12, world: str = 
         raise UserError("--finalists must be at least 1")
     pool: list[Candidate] = []
     for run in runs:
-        store = candidate_folder(run) / "validation.sqlite"
         for number, file in candidate_files(run):
             score = score_candidate(len(pool), file, world, section, stage.validation_variants, trials,
-                                    store, stage.validation_seconds, progress)
+                                    validation_store(run), stage.validation_seconds, progress)
             pool.append(Candidate(run, number, file, score))
-    ranked = sorted(pool, key=lambda c: (c.stage.goals, c.stage.mean_distance, -c.stage.index), reverse=True)
+    ranked = sorted(pool, key=lambda c: rank_key(c.stage), reverse=True)
     widened = []
     for cand in ranked[:finalists]:
-        store = candidate_folder(cand.run) / "validation.sqlite"
-        wide = score_candidate(cand.stage.index, cand.file, world, section, variants, trials, store,
-                               stage.validation_seconds, progress)
+        wide = score_candidate(cand.stage.index, cand.file, world, section, variants, trials,
+                               validation_store(cand.run), stage.validation_seconds, progress)
         widened.append(Candidate(cand.run, cand.number, cand.file, cand.stage, wide))
         if progress:
             print(f"rider pick: {cand.file}: {cand.stage.goals} of {cand.stage.trials} on its stage, "

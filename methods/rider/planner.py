@@ -63,6 +63,10 @@ class RiderPlanner:
             return self.cfg.max_speed, self.cfg.max_omega
         return min(task.max_speed, self.cfg.max_speed), min(task.max_omega, self.cfg.max_omega)
 
+    def _control_dt(self) -> float:
+        """Seconds between act() calls: the task's control period (the model's, before a task)."""
+        return self._task.control_dt if self._task is not None else self._model_dt
+
     def _normalised_action(self, obs: Observation | None) -> torch.Tensor:
         """(1, 2) normalised (v, omega) for the current latent: the actor's mean, averaged over
         B_w's members when there are several. `obs` says whether a frame has just arrived (a
@@ -93,7 +97,7 @@ class RiderPlanner:
     @torch.inference_mode()
     def act(self, obs: Observation | None) -> Action:
         model, cfg = self.nets.model, self.cfg
-        control_dt = self._task.control_dt if self._task is not None else self._model_dt
+        control_dt = self._control_dt()
         if obs is not None:
             f = frame_arrays(obs)
             image, grid, state = encoder_inputs(f.rgb[None], f.depth[None], f.elevation[None], f.known[None],

@@ -101,7 +101,7 @@ class RiderSelectPlanner(RiderPlanner):
         return self._commands[best][None], int(self._holds[best])
 
     def _normalised_action(self, obs: Observation | None) -> torch.Tensor:
-        dt = self._task.control_dt if self._task is not None else self._model_dt
+        dt = self._control_dt()
         self._since_plan += dt
         if self._plan_due(obs):
             self._plan = self._choose_plan()

@@ -210,6 +210,17 @@ def candidate_folder(out: Path) -> Path:
     return episodes.with_name(episodes.name.removesuffix("_episodes") + "_candidates")
 
 
+def validation_store(out: Path) -> Path:
+    """The store of a run's candidate trials (so a stopped stage, or a pick, reruns none)."""
+    return candidate_folder(out) / "validation.sqlite"
+
+
+def run_identity(meta: dict) -> dict:
+    """What a candidate file records of the run that made it (`candidate_of`): its seed and counts
+    at the end of its rounds, so a file an earlier run left at the same path is told apart."""
+    return {key: meta.get(key) for key in ("seed", "episodes", "model_updates", "behavior_updates")}
+
+
 def train(world: str | World = "urban", section: str = "train", budget: str = "full", out: Path | None = None,
           seed: int = 0, progress: bool = True, resume: Path | None = None,
           reset_actor: bool = False, settings: dict | None = None) -> Path:
@@ -483,7 +494,7 @@ def _final_candidates(nets: RiderNetworks, buffer: ReplayBuffer, plan: Budget, s
         raise UserError("the candidate stage picks one actor: this checkpoint already has B_w members")
     folder = candidate_folder(out)
     base_actor, base_critic = nets.actor, nets.critic
-    run = {key: nets.meta.get(key) for key in ("seed", "episodes", "model_updates", "behavior_updates")}
+    run = run_identity(nets.meta)
     paths = [folder / f"candidate_{k}.pt" for k in range(plan.final_candidates)]
     made = [path.is_file() and _made_by(path, run) for path in paths]
     to_fit = [k for k in range(1, len(paths)) if not made[k]]
@@ -507,7 +518,7 @@ def _final_candidates(nets: RiderNetworks, buffer: ReplayBuffer, plan: Budget, s
     scores = []
     for k, path in enumerate(paths):
         score = score_candidate(k, path, world, section, variants, plan.validation_trials,
-                                folder / "validation.sqlite", plan.validation_seconds, progress)
+                                validation_store(out), plan.validation_seconds, progress)
         scores.append(score)
         if progress:
             print(f"rider: candidate {k}: {score.goals} of {score.trials} goals, "

@@ -53,6 +53,11 @@ def score_candidate(index: int, checkpoint: Path, world: str | World, section: s
     return CandidateScore(index, goals, summary.planned, float(rows["distance"].sum()) / summary.planned)
 
 
+def rank_key(score: CandidateScore) -> tuple[int, float, int]:
+    """Larger is better: most goals, then the longest mean distance, then the first drawn."""
+    return score.goals, score.mean_distance, -score.index
+
+
 def best(scores: list[CandidateScore]) -> CandidateScore:
-    """Most goals, then the longest mean distance, then the first drawn."""
-    return max(scores, key=lambda s: (s.goals, s.mean_distance, -s.index))
+    """Most goals, then the longest mean distance, then the first drawn (`rank_key`)."""
+    return max(scores, key=rank_key)

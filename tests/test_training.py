@@ -45,7 +45,7 @@ def test_the_built_in_trainers_are_registered_with_their_budgets():
     for name in ("tral", "ecgm", "rider", "sb3"):
         trainer = find_trainer(name)
         assert {"quick", "full"} <= set(trainer.budgets) and trainer.default_budget == "full"
-    assert set(find_trainer("rider").budgets) == {"quick", "full", "validated"}  # + the candidate stage
+    assert set(find_trainer("rider").budgets) == {"quick", "full"}  # full includes the candidate stage
 
 
 def test_a_plugin_trainer_runs_with_its_own_budget(trainer_plugin):

@@ -3,13 +3,13 @@
 `RiderConfig` fixes the networks and the losses: it is saved inside every checkpoint, so a
 planner always rebuilds the exact networks it was trained with. `Budget` fixes how much
 data is collected and how many updates are made; "quick" is for tests (well under 2 minutes),
-"full" is bounded by wall-clock minutes, and "validated" is "full" plus the final-candidate stage
-(the shipped checkpoint's budget, with `--seed 1`).
+"full" is the whole training from nothing, within 2 hours on the 2-core machine: rounds bounded
+by wall-clock minutes, a final behaviour fit and the final-candidate stage.
 """
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass, fields, replace
+from dataclasses import asdict, dataclass, fields
 
 from rider_bench.errors import UserError
 from rider_bench.sim.route import RouteTracker
@@ -40,9 +40,10 @@ SHAPE_FIELDS = ("latent_dim", "min_std", "max_std", "image_channels", "elevation
 @dataclass(frozen=True)
 class RiderConfig:
     # The defaults are the shipped checkpoint's design (the sweep-map design of 20 Dec, shipped
-    # 21 Dec: `--budget validated --seed 1`); the arc-danger design it replaced (17 Dec) is `--set
-    # continuation_head_in_rehearsal=true --set sweep_head=false --set swept_map=bearing --set
-    # swept_contact_margin=0.0 --set d_min_body=1.5 --set ttc_band_balanced=false` (docs/rider.md).
+    # 21 Dec: 110 min of rounds, then the candidate stage, with `--seed 1`); the arc-danger design
+    # it replaced (17 Dec) is `--set continuation_head_in_rehearsal=true --set sweep_head=false
+    # --set swept_map=bearing --set swept_contact_margin=0.0 --set d_min_body=1.5
+    # --set ttc_band_balanced=false` (docs/rider.md).
     # --- latent space (T_u and D_v) ---
     latent_dim: int = 32  # q, size of the traversability representation z
     min_std: float = 0.1  # floor on the std of every latent Gaussian (keeps KL finite)
@@ -307,7 +308,10 @@ BUDGETS: dict[str, Budget] = {
                     replay_steps=2_000, route_length=25.0, batch_windows=4, final_dynamics_updates=10,
                     final_behavior_updates=6, behavior_members=2, final_candidates=2,
                     validation_seconds=6.0),
-    "full": Budget(name="full", rounds=100_000, max_minutes=110.0, episodes_per_round=0, episode_seconds=25.0,
+    # 76 min of rounds, about 3 of the final fit and about 34 of the candidate stage: at most 2 h
+    # from nothing, one command (issue 13). Until 21 Dec, session 22, "full" was 110 min of rounds
+    # and the stage a budget of its own ("validated"), 148 min in all (docs/rider.md, "Budgets").
+    "full": Budget(name="full", rounds=100_000, max_minutes=76.0, episodes_per_round=0, episode_seconds=25.0,
                    seed_rounds=0, model_updates=40, behavior_updates=20, imagination_starts=256,
                    replay_steps=200_000, route_length=50.0, batch_windows=8, background_collection=True,
                    min_frames=3_000, behavior_start=1_200, actor_ready=200,
@@ -315,16 +319,11 @@ BUDGETS: dict[str, Budget] = {
                    # the train route (docs/rider.md, "D_v refit"); kept as an option, tested by quick.
                    # members 0 (one actor): four refits' mean finished the urban eval route 5 of 5, the
                    # trainer's own four members 0 of 5 (docs/rider.md, "Measured: B_w as four members")
-                   # candidates 0 here (one more choice, about 34 min): budget "validated"
-                   final_dynamics_updates=0, final_behavior_updates=300, behavior_members=0),
+                   final_dynamics_updates=0, final_behavior_updates=300, behavior_members=0,
+                   # B_w's final actor picked among 6 candidates on the train section's first 6 worlds
+                   # x 2 trial seeds (validation.py; docs/rider.md, "Measured: the final actor picked")
+                   final_candidates=6, validation_variants=6, validation_trials=2),
 }
-# The full budget and then B_w's final actor picked among 6 candidates on the train section's first
-# 6 worlds x 2 trial seeds (validation.py; about 34 min more, so past the 2-h bound from nothing).
-# `--budget validated --resume <a finished full run>` runs that stage alone. The full budget leaves
-# it off to stay within 2 hours; on the seed-1 sweep-map run it kept the run's own actor (the shipped
-# checkpoint; docs/rider.md, "Measured: the final actor picked on the train section's worlds").
-BUDGETS["validated"] = replace(BUDGETS["full"], name="validated", final_candidates=6, validation_variants=6,
-                               validation_trials=2)
 
 
 def get_budget(name: str) -> Budget:

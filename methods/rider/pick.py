@@ -58,7 +58,7 @@ def candidate_files(run: Path) -> list[tuple[int, Path]]:
     meta = load_checkpoint(run).meta
     if not meta.get("final_candidates"):
         raise UserError(f"{run} has no finished candidate stage: run it first with "
-                        f"`rider-bench train rider --budget validated --resume {run}`")
+                        f"`rider-bench train rider --budget full --resume {run}`")
     numbered = sorted((int(m.group(1)), f) for f in folder.glob("candidate_*.pt")
                       if (m := re.fullmatch(r"candidate_(\d+)\.pt", f.name)))
     if len(numbered) != meta["final_candidates"]:
@@ -75,7 +75,7 @@ def candidate_files(run: Path) -> list[tuple[int, Path]]:
 def pick(runs: list[Path], finalists: int = 5, variants: int = 12, world: str = "urban",
          section: str = "train", progress: bool = True) -> tuple[Candidate, list[Candidate]]:
     """Score, then widen the `finalists` best; returns the kept candidate and every candidate."""
-    stage = BUDGETS["validated"]
+    stage = BUDGETS["full"]
     trials = stage.validation_trials
     if variants <= stage.validation_variants:
         raise UserError(f"--variants {variants}: must be more than the stage's "
@@ -105,7 +105,7 @@ def pick(runs: list[Path], finalists: int = 5, variants: int = 12, world: str = 
 
 def write_pick(kept: Candidate, out: Path, variants: int, everyone: list[Candidate]) -> Path:
     """The kept candidate saved as a checkpoint that records where it came from (as a candidate file,
-    it carries no stage of its own: `--budget validated --resume` on it would run one)."""
+    it carries no stage of its own: `--budget full --resume` on it would run one)."""
     nets = load_checkpoint(kept.file)
     meta = {k: v for k, v in nets.meta.items() if k not in ("candidate", "candidate_of")}
     nets.meta = {**meta, "picked_from": str(kept.file), "pick_variants": variants,

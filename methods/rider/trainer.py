@@ -169,7 +169,7 @@ def _default_paths(budget: Budget, out: Path | None, resume: Path | None = None)
     if out is None and resume is not None:
         out = resume
     if out is None:
-        shipped_budget = budget.name in ("full", "validated")
+        shipped_budget = budget.name == "full"
         out = DEFAULT_CHECKPOINT if shipped_budget else Path(f"results/scratch/rider-{budget.name}.pt")
     out = Path(out)
     shipped = out.resolve() == DEFAULT_CHECKPOINT.resolve()
@@ -224,8 +224,8 @@ def run_identity(meta: dict) -> dict:
 def train(world: str | World = "urban", section: str = "train", budget: str = "full", out: Path | None = None,
           seed: int = 0, progress: bool = True, resume: Path | None = None,
           reset_actor: bool = False, settings: dict | None = None) -> Path:
-    """Train RIDER; returns the checkpoint path. `budget`: "quick" (tests), "full", or "validated"
-    (full plus the final-candidate stage: the shipped checkpoint's, with seed 1).
+    """Train RIDER; returns the checkpoint path. `budget`: "quick" (tests) or "full" (rounds, the
+    final fit and the final-candidate stage, at most 2 h from nothing: the shipped checkpoint's).
 
     `reset_actor` (with `resume`): start the actor afresh, keeping the world model and critic
     (used once in the shipped run, after its first actor saturated; see docs/rider.md).

@@ -26,7 +26,8 @@ ADDED_FIELDS = {"grid_coordinates": False, "grid_sector_distances": False, "grid
                 "clearance_contact_margin": 0.0, "arc_danger_time": 0.0,
                 "continuation_head_in_rehearsal": True, "actor_mirror_weight": 0.0,
                 "swept_contact_margin": 0.0, "ttc_band_balanced": False, "swept_map": "bearing",
-                "sweep_head": False}
+                "sweep_head": False, "rendered_frames": 0, "rendered_pretrain_updates": 0,
+                "rendered_batch": 64, "rendered_weight": 1.0}
 # Older still: before `dynamics_residual` D_v predicted z' itself.
 LEGACY_FIELDS = {"dynamics_residual": False, **ADDED_FIELDS}
 # Fields that fix the networks' shapes or what their outputs mean: a checkpoint keeps its own.
@@ -187,6 +188,15 @@ class RiderConfig:
     # A head on z for the 24 footprint sweeps (every 15 degrees; sim.danger.sweep_clearance), the
     # labels the 8 sectors are minima of; read only by `swept_map = "sweeps"`.
     sweep_head: bool = True
+    # Frames cast without physics (rendered.py): approaches to obstacles across the train map, the
+    # close range the physics episodes rarely reach. T_u and the frame-reading heads are fitted on
+    # `rendered_pretrain_updates` batches of them before the rounds, and on `rendered_batch` of
+    # them beside every world-model batch after (weight `rendered_weight`). 0 frames: off, as the
+    # shipped checkpoint was trained (issue 13 asks for 100k; about 8 ms of CPU a frame here).
+    rendered_frames: int = 0
+    rendered_pretrain_updates: int = 0
+    rendered_batch: int = 64
+    rendered_weight: float = 1.0
     fail_penalty_horizons: float = 1.5  # a predicted failure costs this many horizons of full-speed
     # progress at the current lambda_1 (1.5 x 0.4 x 3 m/s x 15 steps = 27 in the last stage, 6.75 in
     # the first). A fixed 30 against lambda_1 = 0.1 (progress 0.3 a step) made the first stage's

@@ -170,3 +170,28 @@ def world_model_losses(model: WorldModel, batch: SequenceBatch, cfg: RiderConfig
     losses.update({f"head_{k}": v for k, v in heads_post.items()})
     losses.update({f"open_head_{k}": v for k, v in heads_open.items()})
     return losses
+
+
+# The head losses a rendered frame has labels for (rendered.py): no motion, no continuation.
+FRAME_HEADS = ("clearance", "obstacle", "speed", "ttc", "sweeps")
+
+
+def frame_head_losses(model: WorldModel, batch: SequenceBatch, cfg: RiderConfig) -> dict[str, torch.Tensor]:
+    """T_u and the heads on single frames cast without physics (`rendered.RenderedSet.sample`):
+    the heads that read a frame, on T_u's posterior mean, with the world model's head weights.
+    Nothing here reaches D_v: the frames have no dynamics to teach."""
+    b, length = batch.shape
+    image, grid, state = encoder_inputs(batch.rgb, batch.depth, batch.elevation, batch.known, batch.state,
+                                        cfg.depth_range, cfg.elevation_scale)
+    post, local = model.encoder(image, grid, state, with_local=True)
+    z = post.mean.reshape(b, length, -1)
+    heads = _head_losses(model, z, batch, slice(0, length), cfg)
+    weights = head_weights(cfg)
+    losses = {f"frame_{k}": heads[k] for k in FRAME_HEADS if k in heads}
+    total = sum(weights[k] * heads[k] for k in FRAME_HEADS if k in heads)
+    if local is not None:
+        target = (batch.clearance / cfg.clearance_cap).clamp(0.0, 1.0)
+        losses["frame_local_clearance"] = F.mse_loss(local.reshape(b, length, -1), target) * 8.0
+        total = total + cfg.clearance_weight * losses["frame_local_clearance"]
+    losses["total"] = total
+    return losses

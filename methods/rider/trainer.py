@@ -33,9 +33,10 @@ from .config import Budget, RiderConfig, get_budget
 from .data import Collector, ReplayBuffer
 from .dynamics_refit import LatentReplay, refit_dynamics, residual_config
 from .features import MIRROR_PLANE, encoder_inputs, frame_arrays, goal_features, mirror_inputs
-from .losses import kl_warmup_scale, world_model_losses
+from .losses import frame_head_losses, kl_warmup_scale, world_model_losses
 from .planner import DEFAULT_CHECKPOINT
 from .rehearsal import ReturnScale, actor_critic_losses, dynamics_actor_critic_losses, imagine
+from .rendered import RenderedSet, render_frames
 from .validation import CandidateScore, best, score_candidate
 
 DEFAULT_LOG = Path("results/training/rider_log.csv")
@@ -85,6 +86,25 @@ class Learner:
         self.opt_critic = torch.optim.Adam(nets.critic.parameters(), lr=cfg.critic_lr)
         self.scale = ReturnScale()
         self.model_updates = 0
+        self.rendered: RenderedSet | None = None  # frames cast without physics, mixed into step 1
+
+    def _rendered_loss(self, rng: np.random.Generator) -> dict[str, torch.Tensor]:
+        cfg = self.nets.cfg
+        return frame_head_losses(self.nets.model, self.rendered.sample(cfg.rendered_batch, rng), cfg)
+
+    def pretrain_on_rendered(self, updates: int, rng: np.random.Generator, progress=None) -> None:
+        """T_u and the heads on rendered frames alone, before any physics data is fitted."""
+        model, cfg = self.nets.model, self.nets.cfg
+        model.train()
+        for _ in range(updates):
+            loss = self._rendered_loss(rng)["total"]
+            self.opt_model.zero_grad()
+            loss.backward()
+            torch.nn.utils.clip_grad_norm_(model.parameters(), cfg.grad_clip)
+            self.opt_model.step()
+            if progress is not None:
+                progress()
+        model.eval()
 
     def fit_world_model(self, buffer: ReplayBuffer, plan: Budget, rng: np.random.Generator) -> list[dict]:
         """Step 1: T_u, D_v and the heads on windows of L steps."""
@@ -95,6 +115,10 @@ class Learner:
             batch = buffer.sample(plan.batch_windows, cfg.window, rng)
             losses = world_model_losses(model, batch, cfg, self.generator,
                                         kl_scale=kl_warmup_scale(self.model_updates, cfg))
+            if self.rendered is not None:  # the rendered frames' heads beside every window batch
+                frame = self._rendered_loss(rng)
+                losses.update({k: v for k, v in frame.items() if k != "total"})
+                losses["total"] = losses["total"] + cfg.rendered_weight * frame["total"]
             self.opt_model.zero_grad()
             losses["total"].backward()
             torch.nn.utils.clip_grad_norm_(model.parameters(), cfg.grad_clip)
@@ -175,6 +199,24 @@ def _default_paths(budget: Budget, out: Path | None, resume: Path | None = None)
     shipped = out.resolve() == DEFAULT_CHECKPOINT.resolve()
     log = DEFAULT_LOG if shipped else out.with_name(out.stem + "_log.csv")
     return out, log
+
+
+def rendered_path(out: Path) -> Path:
+    """Where a run keeps its rendered frames (beside its checkpoint; a resumed run reloads them)."""
+    return out.with_name(out.stem + "_rendered.npz")
+
+
+def _rendered_set(cfg: RiderConfig, world: World, out: Path, seed: int, bar: Progress) -> RenderedSet:
+    """The run's rendered frames: loaded when an earlier start of the run saved them, else cast."""
+    path = rendered_path(out)
+    if path.is_file():
+        rendered = RenderedSet.load(path)
+        if rendered.frames >= cfg.rendered_frames:
+            return rendered
+    task = bar.add_task("rendering frames without physics", total=cfg.rendered_frames)
+    rendered = render_frames(world, cfg, cfg.rendered_frames, seed, progress=lambda n: bar.advance(task, n))
+    rendered.save(path)
+    return rendered
 
 
 def _load_world(world: str | World, section: str) -> World:
@@ -303,6 +345,13 @@ def train(world: str | World = "urban", section: str = "train", budget: str = "f
             writer = csv.DictWriter(log_file, fieldnames=LOG_COLUMNS)
             if not append:
                 writer.writeheader()
+            if cfg.rendered_frames > 0 and not spent:
+                learner.rendered = _rendered_set(cfg, train_world, out, seed, bar)
+                if learner.model_updates == 0 and cfg.rendered_pretrain_updates > 0:
+                    pretrain = bar.add_task("pretraining T_u on rendered frames",
+                                            total=cfg.rendered_pretrain_updates)
+                    learner.pretrain_on_rendered(cfg.rendered_pretrain_updates, rng,
+                                                 progress=lambda: bar.advance(pretrain))
             task_id = bar.add_task("collecting", total=plan.max_minutes * 60.0)
             for round_index in range(first_round, first_round if spent else plan.rounds):
                 minutes = prior_minutes + (time.perf_counter() - start) / 60.0
@@ -348,6 +397,8 @@ def train(world: str | World = "urban", section: str = "train", budget: str = "f
                                  "actor_ready": behavior_minute is not None
                                  and behavior_updates >= plan.actor_ready,
                                  "actor_reset_at_minute": done_before.get("actor_reset_at_minute")}
+                    if learner.rendered is not None:
+                        nets.meta["rendered_frames"] = learner.rendered.frames
                     save_checkpoint(nets, out)
                     status = (f"round {round_index + 1} ep {episodes} frames {frames_seen} "
                               f"wm {learner.model_updates} "

@@ -37,11 +37,16 @@ Fitted variants:
 
 With `--extra` a variant also fits on urban *train* episodes of approaches that pass beside
 obstacles (`--collect-side N` writes them): whether that coverage, which the shipped run's
-head-on near-miss controller did not give, closes the gap.
+head-on near-miss controller did not give, closes the gap. With `--rendered N` it also fits on N
+frames cast without physics on the urban train map (methods/rider/rendered.py; rendered once,
+kept in the output folder): whether the rendered set the trainer can pretrain on does.
+`--replay` names the physics episodes fitted on (a `--budget full` run's `<out>_episodes/`).
 
 Run (one variant a process, one thread each; the frame sets are collected once):
   .venv/bin/python benchmarks/rider_encoder_generalisation.py --collect-eval 30 [--collect-side 300]
   .venv/bin/python benchmarks/rider_encoder_generalisation.py --variant baseline [--updates 4000] [--extra]
+  .venv/bin/python benchmarks/rider_encoder_generalisation.py --variant local-fused \
+      --replay results/scratch/s22/full/rider_episodes [--rendered 20000]
 """
 
 from __future__ import annotations
@@ -241,14 +246,33 @@ def measure_reader(reader: str, on_replay: bool, checkpoint: Path | None = None)
             "history": [measure(FixedReading(reader, cfg, checkpoint), recs, cfg)]}
 
 
-def fit_and_measure(variant: str, updates: int, stride: int, batch: int, seed: int, extra: bool) -> dict:
+def rendered_frames(frames: int, out: Path) -> dict[str, np.ndarray]:
+    """`frames` rendered frames of the urban train map (seed 0), cached in `out`."""
+    from rider_bench.methods.rider.rendered import RenderedSet, render_frames
+    from rider_bench.worlds.generate import load_world
+
+    path = out / f"rendered_{frames}.npz"
+    if path.is_file():
+        return RenderedSet.load(path).arrays
+    rendered = render_frames(load_world("urban", section="train"), RiderConfig(), frames, seed=0)
+    out.mkdir(parents=True, exist_ok=True)
+    rendered.save(path)
+    return rendered.arrays
+
+
+def fit_and_measure(variant: str, updates: int, stride: int, batch: int, seed: int, extra: bool,
+                    replay: Path = REPLAY, rendered: int = 0, out: Path = Path(".")) -> dict:
     cfg = RiderConfig()
     torch.manual_seed(seed)
     gen = torch.Generator().manual_seed(seed)
     rng = np.random.default_rng(seed)
     t0 = time.time()
-    train = load_frames(saved_episodes(REPLAY) + (saved_episodes(SIDE_SET) if extra else []), stride)
+    train = load_frames(saved_episodes(replay) + (saved_episodes(SIDE_SET) if extra else []), stride)
     print(f"{len(train['state'])} replay frames loaded in {time.time() - t0:.0f} s", flush=True)
+    if rendered:
+        cast = rendered_frames(rendered, out)
+        train = {k: np.concatenate([v, cast[k][:rendered].astype(v.dtype)]) for k, v in train.items()}
+        print(f"+ {rendered} rendered frames ({time.time() - t0:.0f} s)", flush=True)
     target = np.minimum(train["clearance"], cfg.clearance_cap) / cfg.clearance_cap
     model = LocalOnly(cfg) if variant == "local" else ClearanceProxy(dataclasses.replace(
         cfg, grid_coordinates=variant == "coord", grid_sector_distances=variant == "sectors",
@@ -277,8 +301,8 @@ def fit_and_measure(variant: str, updates: int, stride: int, batch: int, seed: i
             history.append(row)
             shown = ("update", "minutes", "train_loss", "eval_front_r2")
             print(json.dumps({k: row[k] for k in shown}), flush=True)
-    return {"variant": variant, "extra": extra, "updates": updates, "stride": stride, "batch": batch,
-            "seed": seed,
+    return {"variant": variant, "extra": extra, "rendered": rendered, "replay": str(replay),
+            "updates": updates, "stride": stride, "batch": batch, "seed": seed,
             "replay_frames": int(len(target)), "eval_frames": int(sum(r.length for r in eval_recs)),
             "history": history}
 
@@ -311,6 +335,9 @@ def main() -> None:
     parser.add_argument("--collect-side", type=int, default=0, metavar="EPISODES",
                         help="urban train episodes of approaches that pass beside obstacles")
     parser.add_argument("--extra", action="store_true", help="also fit on the --collect-side episodes")
+    parser.add_argument("--replay", type=Path, default=REPLAY, help="the physics episodes fitted on")
+    parser.add_argument("--rendered", type=int, default=0, metavar="FRAMES",
+                        help="also fit on this many frames rendered without physics")
     parser.add_argument("--on-replay", action="store_true",
                         help="a reader (no fitting) measured on every 4th replay episode, not the eval set")
     parser.add_argument("--variant", choices=VARIANTS)
@@ -330,10 +357,11 @@ def main() -> None:
     if args.variant:
         report = (measure_reader(args.variant, args.on_replay, args.checkpoint) if args.variant in READERS
                   else fit_and_measure(args.variant, args.updates, args.stride, args.batch, args.seed,
-                                       args.extra))
+                                       args.extra, args.replay, args.rendered, Path(args.out)))
         out = Path(args.out)
         out.mkdir(parents=True, exist_ok=True)
-        tag = (("_extra" if args.extra else "") + ("_on_replay" if args.on_replay else "")
+        tag = (("_extra" if args.extra else "") + (f"_rendered{args.rendered}" if args.rendered else "")
+               + ("_on_replay" if args.on_replay else "")
                + (f"_{args.checkpoint.stem}" if args.checkpoint else ""))
         path = out / f"{args.variant}{tag}_seed{args.seed}.json"
         path.write_text(json.dumps(report, indent=2))

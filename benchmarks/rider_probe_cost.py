@@ -45,12 +45,12 @@ def main() -> None:
     policy = NoisyExpertPolicy(collector.world, rng)
     rec = collector.collect(policy, int(args.seconds * cfg.model_hz), FINAL_WEIGHTS)
     per_frame = (time.perf_counter() - start) / max(rec.length, 1)
-    episode = collector.episode  # probe_labels reads the episode's true obstacles
+    obstacles = collector.episode.obstacles  # the true obstacles the probes' arcs meet
     probe_cfg = RiderConfig(ttc_probes=args.probes)
     poses = route_poses(np.asarray(world.route))
     start = time.perf_counter()
     for pose in poses:
-        probe_labels(episode, pose, probe_cfg, rng)
+        probe_labels(obstacles, pose, probe_cfg, rng)
     per_probe_frame = (time.perf_counter() - start) / len(poses)
     collector.close()
     print(f"a collected frame without probes: {1000 * per_frame:.1f} ms ({rec.length} frames, {rec.reason})")

@@ -73,7 +73,6 @@ def test_probe_commands_cover_the_action_box_and_read_a_parked_car_along_their_o
     """RIDER's probe labels (methods/rider/data.probe_labels): random commands at a frame's pose,
     each labelled with its own arc's time to collision, so the TTC head sees commands the
     collection policy did not take."""
-    from types import SimpleNamespace
 
     import torch
 
@@ -83,8 +82,7 @@ def test_probe_commands_cover_the_action_box_and_read_a_parked_car_along_their_o
 
     cfg = RiderConfig(ttc_probes=1000)
     car = box(HALF_LENGTH + 2.0 + 2.25, 0.0, 4.5, 1.8, kind="car")  # 2 m from the bumper
-    probes, ttc = probe_labels(SimpleNamespace(obstacles=scene(car)), np.zeros(3), cfg,
-                               np.random.default_rng(0))
+    probes, ttc = probe_labels(scene(car), np.zeros(3), cfg, np.random.default_rng(0))
     assert probes.shape == (1000, 2) and ttc.shape == (1000,)
     assert probes.min() < -0.9 and probes.max() > 0.9  # the whole normalised box
     vw = scale_action(torch.from_numpy(probes), cfg.max_speed, cfg.max_omega, cfg.reverse_fraction).numpy()
@@ -97,7 +95,6 @@ def test_probe_commands_cover_the_action_box_and_read_a_parked_car_along_their_o
 
 def test_each_sector_is_the_nearest_of_its_three_sweeps_and_a_sweep_reads_its_own_direction():
     """The 24 sweep labels (RIDER's sweep head) and the 8 sectors they are minima of."""
-    from types import SimpleNamespace
 
     from rider_bench.methods.rider.config import RiderConfig
     from rider_bench.methods.rider.data import danger_labels
@@ -110,8 +107,7 @@ def test_each_sector_is_the_nearest_of_its_three_sweeps_and_a_sweep_reads_its_ow
     assert sweeps[2] == pytest.approx(2.1 / np.cos(np.radians(30)), abs=0.05)  # 30 degrees: farther along
     assert sweeps[12] == 5.0  # behind: free
     assert np.allclose(sectors_of_sweeps(sweeps), wedge_clearance(wall, 0.0, 0.0, 0.0, cap=5.0))
-    priv = SimpleNamespace(pose=np.array([0.0, 0.0, 0.0]))
-    clearance, recorded, _ = danger_labels(SimpleNamespace(obstacles=wall), priv, np.zeros(0), RiderConfig())
+    clearance, recorded, _ = danger_labels(wall, np.zeros(3), np.zeros(0), RiderConfig())
     assert np.allclose(recorded, sweeps) and np.allclose(clearance, sectors_of_sweeps(sweeps))
 
 

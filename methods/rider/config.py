@@ -192,7 +192,8 @@ class RiderConfig:
     # close range the physics episodes rarely reach. T_u and the frame-reading heads are fitted on
     # `rendered_pretrain_updates` batches of them before the rounds, and on `rendered_batch` of
     # them beside every world-model batch after (weight `rendered_weight`). 0 frames: off, as the
-    # shipped checkpoint was trained (issue 13 asks for 100k; about 8 ms of CPU a frame here).
+    # shipped checkpoint was trained (issue 13 asks for 100k; 4.4 ms a frame on one core,
+    # benchmarks/rider_rendered_frames.py).
     rendered_frames: int = 0
     rendered_pretrain_updates: int = 0
     rendered_batch: int = 64

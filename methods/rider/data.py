@@ -210,14 +210,24 @@ class NearMissPolicy:
                 return Action(0.0, float(self.rng.normal(0.0, 0.2)))
             turn = task.max_omega if self._reaction == "swerve_left" else -task.max_omega
             return Action(0.5 * self._speed, turn)
-        tx, ty = self.obstacles.nearest_points(x, y, idx)[0]
-        if self._offset:  # aim beside the obstacle, perpendicular to the line towards it
-            along = np.arctan2(ty - y, tx - x)
-            tx, ty = tx - self._offset * np.sin(along), ty + self._offset * np.cos(along)
-        bearing = float(np.arctan2(ty - y, tx - x) - yaw)
-        bearing = (bearing + np.pi) % (2 * np.pi) - np.pi
-        omega = float(np.clip(2.0 * bearing, -task.max_omega, task.max_omega))
-        return Action(self._speed * max(np.cos(bearing), 0.3), omega)
+        return Action(*steer_beside(self.obstacles, self._target, x, y, yaw, self._offset, self._speed,
+                                    task.max_omega))
+
+
+def steer_beside(obstacles, target: int, x: float, y: float, yaw: float, offset: float, speed: float,
+                 max_omega: float) -> tuple[float, float]:
+    """(v, omega) toward a point `offset` metres beside obstacle `target`'s nearest point
+    (perpendicular to the line towards it; taken afresh each step, so close in the robot curves
+    round to that side), slowing where the point lies off the nose. The near-miss controller's
+    approach and the rendered approaches' (rendered.py)."""
+    tx, ty = obstacles.nearest_points(x, y, np.array([target]))[0]
+    if offset:
+        along = np.arctan2(ty - y, tx - x)
+        tx, ty = tx - offset * np.sin(along), ty + offset * np.cos(along)
+    bearing = float(np.arctan2(ty - y, tx - x) - yaw)
+    bearing = (bearing + np.pi) % (2 * np.pi) - np.pi
+    omega = float(np.clip(2.0 * bearing, -max_omega, max_omega))
+    return float(speed * max(np.cos(bearing), 0.3)), omega
 
 
 def _relative_motion(pose0: np.ndarray, pose1: np.ndarray) -> np.ndarray:
@@ -296,10 +306,10 @@ def record_episode(episode, policy: CollectionPolicy, cfg: RiderConfig, seed: in
             start_remaining = remaining
         prev_remaining = last_remaining = remaining
         if out.obs is not None:
-            _append_frame(frames, out.obs, priv, danger_labels(episode, priv, gaps, cfg))
+            _append_frame(frames, out.obs, priv, danger_labels(episode.obstacles, priv.pose, gaps, cfg))
             poses.append(np.asarray(priv.pose, dtype=np.float64))
             frames[POSE_KEY].append(poses[-1].astype(np.float32))
-            probes, probe_ttc = probe_labels(episode, poses[-1], cfg, probe_rng)
+            probes, probe_ttc = probe_labels(episode.obstacles, poses[-1], cfg, probe_rng)
             frames["probe_action"].append(probes)
             frames["probe_ttc"].append(probe_ttc)
         if out.done:
@@ -327,24 +337,25 @@ def record_episode(episode, policy: CollectionPolicy, cfg: RiderConfig, seed: in
                          policy=policy.name)
 
 
-def danger_labels(episode, priv, gaps: np.ndarray, cfg: RiderConfig) -> tuple[np.ndarray, np.ndarray, float]:
+def danger_labels(obstacles, pose: np.ndarray, gaps: np.ndarray,
+                  cfg: RiderConfig) -> tuple[np.ndarray, np.ndarray, float]:
     """(wedge clearance (8,), the 24 sweeps it is the sector minimum of, r_obs label from the
-    footprint gaps) at the robot's true pose."""
-    x, y, yaw = (float(v) for v in priv.pose)
-    sweeps = sweep_clearance(episode.obstacles, x, y, yaw, sweep_angles(), cfg.clearance_cap)
+    footprint gaps) at the robot's true pose (x, y, yaw) among the true `obstacles`."""
+    x, y, yaw = (float(v) for v in pose)
+    sweeps = sweep_clearance(obstacles, x, y, yaw, sweep_angles(), cfg.clearance_cap)
     r_obs = reward_terms(0.0, 0.0, 0.0, gaps, cfg.d_min_body).obstacle
     return (sectors_of_sweeps(sweeps).astype(np.float32), sweeps.astype(np.float32),
             max(r_obs, OBSTACLE_REWARD_FLOOR))
 
 
-def probe_labels(episode, pose: np.ndarray, cfg: RiderConfig,
+def probe_labels(obstacles, pose: np.ndarray, cfg: RiderConfig,
                  rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
     """`cfg.ttc_probes` random normalised commands (K, 2), uniform over the action box, and the
     time to collision (K,) of each one's constant arc from `pose` on the true obstacles, / cap:
     what the TTC head learns for commands the collection policy did not take."""
     probes = rng.uniform(-1.0, 1.0, size=(cfg.ttc_probes, 2)).astype(np.float32)
     commands = scale_action(torch.from_numpy(probes), cfg.max_speed, cfg.max_omega, cfg.reverse_fraction)
-    ttc = [time_to_collision(episode.obstacles, *(float(p) for p in pose), float(v), float(w), cfg.ttc_cap)
+    ttc = [time_to_collision(obstacles, *(float(p) for p in pose), float(v), float(w), cfg.ttc_cap)
            for v, w in commands.tolist()]
     return probes, np.asarray(ttc, dtype=np.float32) / cfg.ttc_cap
 

@@ -110,6 +110,13 @@ def _head_losses(model: WorldModel, z: torch.Tensor, batch: SequenceBatch, sl: s
     return losses
 
 
+def _local_clearance_loss(local: torch.Tensor, batch: SequenceBatch, cfg: RiderConfig) -> torch.Tensor:
+    """The encoder's cell scorer (`grid_local_clearance`) against the batch's clearance labels,
+    scaled as the 8 sectors' head loss."""
+    target = (batch.clearance / cfg.clearance_cap).clamp(0.0, 1.0)
+    return F.mse_loss(local.reshape(target.shape), target) * 8.0
+
+
 def head_weights(cfg: RiderConfig) -> dict[str, float]:
     """Each head loss's weight in the world-model objective (and in the D_v refit); a head whose
     loss a batch lacks (the sweeps, on episodes recorded before them) adds nothing."""
@@ -164,8 +171,7 @@ def world_model_losses(model: WorldModel, batch: SequenceBatch, cfg: RiderConfig
         raw_kl = kl_divergence(post_next, prior1).mean()
     losses = {"total": total, "kl": kl_one, "kl_open": kl_open, "kl_raw": raw_kl, "entropy": entropy}
     if local is not None:  # the cell scorer's own fit to the clearance labels
-        target = (batch.clearance / cfg.clearance_cap).clamp(0.0, 1.0)
-        losses["local_clearance"] = F.mse_loss(local.reshape(b, length, -1), target) * 8.0
+        losses["local_clearance"] = _local_clearance_loss(local, batch, cfg)
         losses["total"] = total + cfg.clearance_weight * losses["local_clearance"]
     losses.update({f"head_{k}": v for k, v in heads_post.items()})
     losses.update({f"open_head_{k}": v for k, v in heads_open.items()})
@@ -190,8 +196,7 @@ def frame_head_losses(model: WorldModel, batch: SequenceBatch, cfg: RiderConfig)
     losses = {f"frame_{k}": heads[k] for k in FRAME_HEADS if k in heads}
     total = sum(weights[k] * heads[k] for k in FRAME_HEADS if k in heads)
     if local is not None:
-        target = (batch.clearance / cfg.clearance_cap).clamp(0.0, 1.0)
-        losses["frame_local_clearance"] = F.mse_loss(local.reshape(b, length, -1), target) * 8.0
+        losses["frame_local_clearance"] = _local_clearance_loss(local, batch, cfg)
         total = total + cfg.clearance_weight * losses["frame_local_clearance"]
     losses["total"] = total
     return losses

@@ -20,11 +20,12 @@ the heads to read a frame, never D_v's dynamics. Ground truth, training only, li
 from __future__ import annotations
 
 from dataclasses import dataclass
-from types import SimpleNamespace
 
 import numpy as np
 import torch
 
+from rider_bench.errors import UserError
+from rider_bench.geometry import to_robot
 from rider_bench.planner import Observation
 from rider_bench.sim.danger import BODY_CLEARANCE, footprint_distances
 from rider_bench.sim.obstacles import ObstacleSet
@@ -34,7 +35,7 @@ from rider_bench.sim.terrain import TerrainGrid
 from rider_bench.worlds.world import World
 
 from .config import RiderConfig
-from .data import FRAME_KEYS, POSE_KEY, danger_labels, probe_labels
+from .data import FRAME_KEYS, POSE_KEY, danger_labels, probe_labels, steer_beside
 from .features import frame_arrays
 from .losses import SequenceBatch
 
@@ -47,6 +48,7 @@ AIM_OFFSET = 2.0  # the aim point lies up to this far beside the obstacle's near
 STOP_GAP = (0.0, 1.5)  # the gap from the body at which the approach stops (0: touching)
 TURN_FRAMES = (0, 8)  # frames turned in place at the stop
 MAX_FRAMES = 60  # frames of one sequence at most (8 s at 7.5 Hz)
+EMPTY_LIMIT = 50  # sequences in a row without a free start before a world is given up on
 
 
 @dataclass
@@ -108,7 +110,6 @@ class ApproachRenderer:
         self.terrain = TerrainGrid(world)
         self.obstacles = ObstacleSet(world.obstacles, self.terrain)
         self.sensors = SensorSuite(self.terrain, self.obstacles, rng)
-        self.labels_of = SimpleNamespace(obstacles=self.obstacles)  # what the label functions read
         self.targets = np.flatnonzero(self.obstacles.height > BODY_CLEARANCE)  # taller than the body clears
         self.dt = 1.0 / cfg.model_hz
         x0, x1, y0, y1 = world.extent
@@ -162,12 +163,7 @@ class ApproachRenderer:
                 v, omega = 0.0, turn
                 turns_left -= 1
             else:
-                tx, ty = obs.nearest_points(x, y, np.array([target]))[0]
-                along = np.arctan2(ty - y, tx - x)
-                tx, ty = tx - offset * np.sin(along), ty + offset * np.cos(along)
-                heading = (np.arctan2(ty - y, tx - x) - yaw + np.pi) % (2 * np.pi) - np.pi
-                omega = float(np.clip(2.0 * heading, -cfg.max_omega, cfg.max_omega))
-                v = speed * max(float(np.cos(heading)), 0.3)
+                v, omega = steer_beside(obs, target, x, y, yaw, offset, speed, cfg.max_omega)
             self._record(frames, i * self.dt, x, y, yaw, v, omega, gaps, waypoint)
             x, y = x + v * np.cos(yaw) * self.dt, y + v * np.sin(yaw) * self.dt
             yaw = float(yaw + omega * self.dt)
@@ -186,22 +182,20 @@ class ApproachRenderer:
         lidar = s.lidar_scan(state, time)
         elevation, known = s.elevation(state, time, BASE_HEIGHT)
         robot = s.robot_state(state, np.zeros(3))
-        c, sn = np.cos(yaw), np.sin(yaw)
-        d = waypoint - np.array([x, y])
         obs = Observation(time=time, rgb=rgb, depth=depth, lidar=lidar, elevation=elevation,
-                          elevation_known=known, state=robot,
-                          waypoint=np.array([c * d[0] + sn * d[1], -sn * d[0] + c * d[1]]), goal=np.zeros(2))
+                          elevation_known=known, state=robot, waypoint=to_robot(waypoint, x, y, yaw),
+                          goal=np.zeros(2))
         f = frame_arrays(obs)
         for key in FRAME_KEYS:
             frames[key].append(getattr(f, key))
         pose = np.array([x, y, yaw])
         frames[POSE_KEY].append(pose.astype(np.float32))
-        clearance, sweeps, r_obs = danger_labels(self.labels_of, SimpleNamespace(pose=pose), gaps, self.cfg)
+        clearance, sweeps, r_obs = danger_labels(self.obstacles, pose, gaps, self.cfg)
         frames["clearance"].append(clearance)
         frames["sweeps"].append(sweeps)
         frames["obstacle"].append(np.float32(r_obs))
         frames["speed"].append(np.float32(abs(v)))
-        probes, probe_ttc = probe_labels(self.labels_of, pose, self.cfg, self.rng)
+        probes, probe_ttc = probe_labels(self.obstacles, pose, self.cfg, self.rng)
         frames["probe_action"].append(probes)
         frames["probe_ttc"].append(probe_ttc)
 
@@ -209,10 +203,14 @@ class ApproachRenderer:
 def render_frames(world: World, cfg: RiderConfig, frames: int, seed: int, progress=None) -> RenderedSet:
     """At least `frames` rendered frames on `world` (`progress(n)` after each sequence of n)."""
     renderer = ApproachRenderer(world, cfg, np.random.default_rng(seed))
-    records, total = [], 0
+    records, total, empty = [], 0, 0
     while total < frames:
         seq = renderer.sequence()
         n = len(seq["state"]) if seq else 0
+        empty = 0 if n else empty + 1
+        if empty >= EMPTY_LIMIT:
+            raise UserError(f"world {world.name}: no free start beside an obstacle in {EMPTY_LIMIT} tries; "
+                            "nothing to render")
         records.append(seq)
         total += n
         if progress is not None:

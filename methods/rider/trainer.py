@@ -94,17 +94,20 @@ class Learner:
 
     def pretrain_on_rendered(self, updates: int, rng: np.random.Generator, progress=None) -> None:
         """T_u and the heads on rendered frames alone, before any physics data is fitted."""
-        model, cfg = self.nets.model, self.nets.cfg
+        model = self.nets.model
         model.train()
         for _ in range(updates):
-            loss = self._rendered_loss(rng)["total"]
-            self.opt_model.zero_grad()
-            loss.backward()
-            torch.nn.utils.clip_grad_norm_(model.parameters(), cfg.grad_clip)
-            self.opt_model.step()
+            self._step_model(self._rendered_loss(rng)["total"])
             if progress is not None:
                 progress()
         model.eval()
+
+    def _step_model(self, loss: torch.Tensor) -> None:
+        """One Adam step of T_u, D_v and the heads on `loss`, gradients clipped."""
+        self.opt_model.zero_grad()
+        loss.backward()
+        torch.nn.utils.clip_grad_norm_(self.nets.model.parameters(), self.nets.cfg.grad_clip)
+        self.opt_model.step()
 
     def fit_world_model(self, buffer: ReplayBuffer, plan: Budget, rng: np.random.Generator) -> list[dict]:
         """Step 1: T_u, D_v and the heads on windows of L steps."""
@@ -119,10 +122,7 @@ class Learner:
                 frame = self._rendered_loss(rng)
                 losses.update({k: v for k, v in frame.items() if k != "total"})
                 losses["total"] = losses["total"] + cfg.rendered_weight * frame["total"]
-            self.opt_model.zero_grad()
-            losses["total"].backward()
-            torch.nn.utils.clip_grad_norm_(model.parameters(), cfg.grad_clip)
-            self.opt_model.step()
+            self._step_model(losses["total"])
             self.model_updates += 1
             rows.append({k: float(v.detach()) for k, v in losses.items()})
         model.eval()

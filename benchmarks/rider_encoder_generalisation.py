@@ -248,16 +248,11 @@ def measure_reader(reader: str, on_replay: bool, checkpoint: Path | None = None)
 
 def rendered_frames(frames: int, out: Path) -> dict[str, np.ndarray]:
     """`frames` rendered frames of the urban train map (seed 0), cached in `out`."""
-    from rider_bench.methods.rider.rendered import RenderedSet, render_frames
+    from rider_bench.methods.rider.rendered import load_or_render
     from rider_bench.worlds.generate import load_world
 
-    path = out / f"rendered_{frames}.npz"
-    if path.is_file():
-        return RenderedSet.load(path).arrays
-    rendered = render_frames(load_world("urban", section="train"), RiderConfig(), frames, seed=0)
-    out.mkdir(parents=True, exist_ok=True)
-    rendered.save(path)
-    return rendered.arrays
+    return load_or_render(out / f"rendered_{frames}.npz", load_world("urban", section="train"), RiderConfig(),
+                          frames, seed=0).arrays
 
 
 def fit_and_measure(variant: str, updates: int, stride: int, batch: int, seed: int, extra: bool,

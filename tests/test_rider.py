@@ -352,6 +352,9 @@ def test_quick_training_keeps_the_best_validated_candidate(tmp_path, monkeypatch
     scores = [CandidateScore(s["candidate"], s["goals"], s["trials"], s["mean_distance"])
               for s in meta["validation"]]
     assert meta["picked_candidate"] == best(scores).index and all(s.trials == 1 for s in scores)
+    # The rounds' own checkpoint is kept beside the final one, from before the final fit.
+    rounds = load_checkpoint(trainer.rounds_path(ckpt)).meta
+    assert not rounds.get("final_behavior_updates") and rounds["episodes"] == meta["episodes"]
     folder = trainer.candidate_folder(ckpt)
     stored = Store(folder / "validation.sqlite").trials()
     assert len(stored) == 2 and stored["checkpoint_sha"].nunique() == 2

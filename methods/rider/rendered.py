@@ -20,6 +20,7 @@ the heads to read a frame, never D_v's dynamics. Ground truth, training only, li
 from __future__ import annotations
 
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 import torch
@@ -198,6 +199,20 @@ class ApproachRenderer:
         probes, probe_ttc = probe_labels(self.obstacles, pose, self.cfg, self.rng)
         frames["probe_action"].append(probes)
         frames["probe_ttc"].append(probe_ttc)
+
+
+def load_or_render(path: Path, world: World, cfg: RiderConfig, frames: int, seed: int,
+                   progress=None) -> RenderedSet:
+    """The frames saved at `path` when they are at least `frames`, else `frames` cast anew on
+    `world` and saved there (a resumed run, or a benchmark run again, reloads them)."""
+    if path.is_file():
+        rendered = RenderedSet.load(path)
+        if rendered.frames >= frames:
+            return rendered
+    rendered = render_frames(world, cfg, frames, seed, progress=progress)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    rendered.save(path)
+    return rendered
 
 
 def render_frames(world: World, cfg: RiderConfig, frames: int, seed: int, progress=None) -> RenderedSet:

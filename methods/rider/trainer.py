@@ -36,7 +36,7 @@ from .features import MIRROR_PLANE, encoder_inputs, frame_arrays, goal_features,
 from .losses import frame_head_losses, kl_warmup_scale, world_model_losses
 from .planner import DEFAULT_CHECKPOINT
 from .rehearsal import ReturnScale, actor_critic_losses, dynamics_actor_critic_losses, imagine
-from .rendered import RenderedSet, render_frames
+from .rendered import RenderedSet, load_or_render
 from .validation import CandidateScore, best, score_candidate
 
 DEFAULT_LOG = Path("results/training/rider_log.csv")
@@ -206,17 +206,25 @@ def rendered_path(out: Path) -> Path:
     return out.with_name(out.stem + "_rendered.npz")
 
 
+def rounds_path(out: Path) -> Path:
+    """Where a run keeps its checkpoint as it stood at the end of its rounds, before the final
+    behaviour fit: the rounds' own actor, which validated at 9 of 24 where the same run's final
+    actor reached 6 (docs/rider.md, "Measured: a full run with rendered frames")."""
+    return out.with_name(out.stem + "_rounds.pt")
+
+
 def _rendered_set(cfg: RiderConfig, world: World, out: Path, seed: int, bar: Progress) -> RenderedSet:
-    """The run's rendered frames: loaded when an earlier start of the run saved them, else cast."""
-    path = rendered_path(out)
-    if path.is_file():
-        rendered = RenderedSet.load(path)
-        if rendered.frames >= cfg.rendered_frames:
-            return rendered
-    task = bar.add_task("rendering frames without physics", total=cfg.rendered_frames)
-    rendered = render_frames(world, cfg, cfg.rendered_frames, seed, progress=lambda n: bar.advance(task, n))
-    rendered.save(path)
-    return rendered
+    """The run's rendered frames: loaded when an earlier start of the run saved them, else cast
+    (a progress bar shown only then)."""
+    task = None
+
+    def advance(n: int) -> None:
+        nonlocal task
+        if task is None:
+            task = bar.add_task("rendering frames without physics", total=cfg.rendered_frames)
+        bar.advance(task, n)
+
+    return load_or_render(rendered_path(out), world, cfg, cfg.rendered_frames, seed, progress=advance)
 
 
 def _load_world(world: str | World, section: str) -> World:
@@ -427,6 +435,7 @@ def train(world: str | World = "urban", section: str = "train", budget: str = "f
         save_checkpoint(nets, out)
     final_fit_due = plan.final_behavior_updates and not nets.meta.get("final_behavior_updates")
     if final_fit_due and behavior_minute is not None:
+        save_checkpoint(nets, rounds_path(out))  # the rounds' actor, kept beside the final one
         _final_behavior(learner, buffer, plan, rng, progress)
         nets.meta = {**nets.meta, "final_behavior_updates": plan.final_behavior_updates}
         save_checkpoint(nets, out)

@@ -333,8 +333,9 @@ def test_quick_training_gives_a_checkpoint_that_completes_a_trial(tmp_path, monk
 
 @pytest.mark.slow
 def test_quick_training_keeps_the_best_validated_candidate(tmp_path, monkeypatch):
-    """The final candidates: the final actor and one refit of it, each driven on a validation
-    trial (stored, one row each); the checkpoint's actor is the best-scored candidate's."""
+    """The final candidates: the rounds' actor (before the final fit), the final actor and one
+    refit of it, each driven on a validation trial (stored, one row each); the checkpoint's actor
+    is the best-scored candidate's."""
     import dataclasses
 
     from rider_bench.methods.rider import config, trainer
@@ -344,11 +345,12 @@ def test_quick_training_keeps_the_best_validated_candidate(tmp_path, monkeypatch
     from rider_bench.worlds.testing import flat_world
 
     quick = config.BUDGETS["quick"]
-    monkeypatch.setitem(config.BUDGETS, "quick", dataclasses.replace(quick, behavior_members=0))
+    staged = dataclasses.replace(quick, behavior_members=0, final_candidates=3, rounds_candidate=True)
+    monkeypatch.setitem(config.BUDGETS, "quick", staged)
     ckpt = trainer.train(world=flat_world(route_length=20.0), budget="quick", out=tmp_path / "r.pt",
                          progress=False)
     meta = load_checkpoint(ckpt).meta
-    assert meta["final_candidates"] == 2 and [s["candidate"] for s in meta["validation"]] == [0, 1]
+    assert meta["final_candidates"] == 3 and [s["candidate"] for s in meta["validation"]] == [0, 1, 2]
     scores = [CandidateScore(s["candidate"], s["goals"], s["trials"], s["mean_distance"])
               for s in meta["validation"]]
     assert meta["picked_candidate"] == best(scores).index and all(s.trials == 1 for s in scores)
@@ -357,9 +359,12 @@ def test_quick_training_keeps_the_best_validated_candidate(tmp_path, monkeypatch
     assert not rounds.get("final_behavior_updates") and rounds["episodes"] == meta["episodes"]
     folder = trainer.candidate_folder(ckpt)
     stored = Store(folder / "validation.sqlite").trials()
-    assert len(stored) == 2 and stored["checkpoint_sha"].nunique() == 2
-    candidates = [load_checkpoint(folder / f"candidate_{k}.pt").actor.state_dict() for k in (0, 1)]
-    assert any(not torch.equal(candidates[0][k], candidates[1][k]) for k in candidates[0])
+    assert len(stored) == 3 and stored["checkpoint_sha"].nunique() == 3
+    candidates = [load_checkpoint(folder / f"candidate_{k}.pt").actor.state_dict() for k in (0, 1, 2)]
+    rounds_actor = load_checkpoint(trainer.rounds_path(ckpt)).actor.state_dict()
+    assert all(torch.equal(candidates[0][k], rounds_actor[k]) for k in rounds_actor)  # candidate 0
+    for a, b in ((0, 1), (1, 2)):  # the final fit and the refit each changed the actor
+        assert any(not torch.equal(candidates[a][k], candidates[b][k]) for k in candidates[a])
     picked, kept = candidates[meta["picked_candidate"]], load_checkpoint(ckpt).actor.state_dict()
     assert all(torch.equal(kept[k], picked[k]) for k in picked)
     # Each candidate names the run it was made from, so one left by another run at the same path

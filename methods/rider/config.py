@@ -307,6 +307,9 @@ class Budget:
     final_candidates: int = 0  # after the final fit (before any members): the final actor and this
     # many minus one refits of it, each driven on validation trials on the training section's worlds;
     # the one with the most goals is kept (methods/rider/validation.py says why); 0 or 1: no choice
+    rounds_candidate: bool = False  # candidate 0 is the rounds' actor (before the final fit), then the
+    # final actor and its refits: on session 23's run the rounds' actor validated at 9 of 24, the
+    # final fit's at 6 (docs/rider.md, "Measured: a full run with rendered frames")
     validation_variants: int = 1  # the section's first K worlds (0: its own route; then generated)
     validation_trials: int = 1  # trial seeds on each of them
     validation_seconds: float | None = None  # simulated limit of a validation trial (None: the
@@ -331,9 +334,13 @@ BUDGETS: dict[str, Budget] = {
                    # members 0 (one actor): four refits' mean finished the urban eval route 5 of 5, the
                    # trainer's own four members 0 of 5 (docs/rider.md, "Measured: B_w as four members")
                    final_dynamics_updates=0, final_behavior_updates=300, behavior_members=0,
-                   # B_w's final actor picked among 6 candidates on the train section's first 6 worlds
-                   # x 2 trial seeds (validation.py; docs/rider.md, "Measured: the final actor picked")
-                   final_candidates=6, validation_variants=6, validation_trials=2),
+                   # B_w's actor picked among 3 candidates (the rounds' actor, the final actor, one
+                   # refit) on the train section's first 12 worlds x 2 trial seeds: 72 trials, as the
+                   # 6 x 12 stage until session 24, which could not separate 3 from 3 of 12 where 24
+                   # trials said 9 against 6 (validation.py; docs/rider.md, "Measured: the final
+                   # actor picked" and "a full run with rendered frames")
+                   final_candidates=3, rounds_candidate=True, validation_variants=12,
+                   validation_trials=2),
 }
 
 

@@ -545,11 +545,12 @@ def _require_replay(buffer: ReplayBuffer, cfg: RiderConfig, stage: str) -> None:
 def _final_candidates(nets: RiderNetworks, buffer: ReplayBuffer, plan: Budget, seed: int, out: Path,
                       world: str | World, section: str,
                       progress: bool) -> tuple[list[CandidateScore], CandidateScore]:
-    """The final actor and `plan.final_candidates` - 1 refits of it (each fitted
-    `plan.final_behavior_updates` more times with its own seed, as `_behavior_members`), each
-    driven on validation trials on the training section's worlds (`validation`); the best one's
-    actor and critic replace the final ones. Each candidate is saved as it is made and each trial
-    stored as it ends, so a stopped stage resumes where it was."""
+    """`plan.final_candidates` actors: with `plan.rounds_candidate` first the rounds' actor (as it
+    stood before the final fit, `rounds_path`), then the final actor, then refits of it (each
+    fitted `plan.final_behavior_updates` more times with its own seed, as `_behavior_members`);
+    each driven on validation trials on the training section's worlds (`validation`); the best
+    one's actor and critic replace the final ones. Each candidate is saved as it is made and each
+    trial stored as it ends, so a stopped stage resumes where it was."""
     if nets.ensemble:
         raise UserError("the candidate stage picks one actor: this checkpoint already has B_w members")
     folder = candidate_folder(out)
@@ -557,7 +558,13 @@ def _final_candidates(nets: RiderNetworks, buffer: ReplayBuffer, plan: Budget, s
     run = run_identity(nets.meta)
     paths = [folder / f"candidate_{k}.pt" for k in range(plan.final_candidates)]
     made = [path.is_file() and _made_by(path, run) for path in paths]
-    to_fit = [k for k in range(1, len(paths)) if not made[k]]
+    final_index = 1 if plan.rounds_candidate else 0  # the final actor's candidate number
+    if plan.rounds_candidate:
+        rounds = load_checkpoint(rounds_path(out)) if rounds_path(out).is_file() else None
+        if rounds is None or run_identity(rounds.meta) != run:
+            raise UserError(f"cannot score the rounds' actor: {rounds_path(out)} is missing or from "
+                            "another run")
+    to_fit = [k for k in range(final_index + 1, len(paths)) if not made[k]]
     bar = Progress(TextColumn("[bold]rider[/] final candidates"), BarColumn(), TimeElapsedColumn(),
                    disable=not progress)
     with bar:
@@ -565,11 +572,13 @@ def _final_candidates(nets: RiderNetworks, buffer: ReplayBuffer, plan: Budget, s
         for k, path in enumerate(paths):
             if made[k]:  # made before the stage was stopped
                 continue
-            if k > 0:  # draws 500 + k: never the members' draws
+            if k > final_index:  # draws 500 + k: never the members' draws
                 _refit_copy(nets, base_actor, base_critic, buffer, plan, seed, 500 + k,
                             lambda n: bar.advance(task_id, n))
-            else:  # candidate 0 is the final actor itself
+            elif k == final_index:
                 nets.actor, nets.critic = base_actor, base_critic
+            else:  # the rounds' actor, before the final fit
+                nets.actor, nets.critic = rounds.actor, rounds.critic
             nets.meta = {**nets.meta, "candidate": k, "candidate_of": run}
             save_checkpoint(nets, path)
     nets.actor, nets.critic = base_actor, base_critic

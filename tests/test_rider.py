@@ -380,6 +380,28 @@ def test_quick_training_keeps_the_best_validated_candidate(tmp_path, monkeypatch
     assert not folder.exists()
 
 
+def test_the_rounds_candidate_needs_this_runs_rounds_checkpoint(tmp_path):
+    """With the rounds' actor as candidate 0, a stage whose `<out>_rounds.pt` is missing, or was left
+    by another run at the same path, stops with one clear line rather than scoring the wrong actor."""
+    import dataclasses
+
+    from rider_bench.methods.rider import config, trainer
+    from rider_bench.methods.rider.checkpoint import RiderNetworks, save_checkpoint
+    from rider_bench.methods.rider.data import ReplayBuffer
+
+    plan = dataclasses.replace(config.BUDGETS["quick"], final_candidates=3, rounds_candidate=True)
+    nets = RiderNetworks.create(SMALL)
+    nets.meta = {"seed": 0, "episodes": 4, "model_updates": 16, "behavior_updates": 12}
+    out = tmp_path / "r.pt"
+    with pytest.raises(UserError, match="missing or from another run"):
+        trainer._final_candidates(nets, ReplayBuffer(100), plan, 0, out, "urban", "train", False)
+    other = RiderNetworks.create(SMALL)
+    other.meta = {**nets.meta, "episodes": 5}
+    save_checkpoint(other, trainer.rounds_path(out))
+    with pytest.raises(UserError, match="missing or from another run"):
+        trainer._final_candidates(nets, ReplayBuffer(100), plan, 0, out, "urban", "train", False)
+
+
 def test_a_candidate_scored_again_reuses_its_stored_trials(tmp_path, monkeypatch):
     """A stopped candidate stage resumes: scoring a candidate whose trials are in the validation
     store runs none again (the executor is not called) and gives the same score."""

@@ -15,7 +15,7 @@ from rider_bench.methods.rider.trainer import candidate_folder
 from rider_bench.methods.rider.validation import CandidateScore
 
 
-def _runs(tmp_path, counts, stage_done=True):
+def _runs(tmp_path, counts, stage_done=True, stage_worlds=6):
     """Finished runs with `counts[i]` candidate files each, made by that run's stage (tiny networks;
     the scores come from a table)."""
     runs = []
@@ -23,7 +23,10 @@ def _runs(tmp_path, counts, stage_done=True):
         run = tmp_path / f"seed{i}" / "rider.pt"
         nets = RiderNetworks.create(SMALL)
         counts_meta = {"seed": i, "episodes": 10, "model_updates": 20, "behavior_updates": 5}
-        nets.meta = {**counts_meta, **({"final_candidates": count} if stage_done else {})}
+        scored = [{"candidate": k, "goals": 0, "trials": stage_worlds * 2, "mean_distance": 0.0}
+                  for k in range(count)]  # a stage on the section's first `stage_worlds` x 2 seeds
+        nets.meta = {**counts_meta,
+                     **({"final_candidates": count, "validation": scored} if stage_done else {})}
         save_checkpoint(nets, run)
         for k in range(count):
             nets.meta = {**counts_meta, "candidate": k, "candidate_of": counts_meta}
@@ -70,7 +73,7 @@ def test_finalists_come_from_the_stage_and_the_wide_score_keeps_one(tmp_path, mo
 
 def test_a_tie_goes_to_the_earlier_run(tmp_path, monkeypatch):
     runs = _runs(tmp_path, [1, 1])
-    table = {(f"seed{i}", "candidate_0.pt", v): (5, 300.0) for i in (0, 1) for v in (6, 12)}
+    table = {(f"seed{i}", "candidate_0.pt", v): (5, 300.0) for i in (0, 1) for v in (6, 24)}
     monkeypatch.setattr(pick_module, "score_candidate", _scored_by(table, []))
     assert pick_module.pick(runs, finalists=2, progress=False)[0].run == runs[0]
     assert pick_module.pick(runs[::-1], finalists=2, progress=False)[0].run == runs[1]
@@ -85,6 +88,11 @@ def test_bad_runs_and_options_are_one_line_user_errors(tmp_path, capsys):
     runs = _runs(tmp_path / "b", [2])
     with pytest.raises(UserError, match="must be more than the stage's 6 worlds"):
         pick_module.pick(runs, variants=6, progress=False)
+    newer = _runs(tmp_path / "c", [3], stage_worlds=12)  # a stage of 3 candidates on 12 worlds
+    with pytest.raises(UserError, match="different numbers of worlds"):
+        pick_module.pick([runs[0], newer[0]], progress=False)
+    with pytest.raises(UserError, match="must be more than the stage's 12 worlds"):
+        pick_module.pick(newer, variants=12, progress=False)
     with pytest.raises(UserError, match="at least 1"):
         pick_module.pick(runs, finalists=0, progress=False)
     stale = load_checkpoint(candidate_folder(runs[0]) / "candidate_1.pt")

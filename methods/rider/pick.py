@@ -1,12 +1,13 @@
 """One final actor picked among the candidates of several finished runs, on more of the training
 section's worlds: the candidate stage (`validation.py`) widened across seeds and trials.
 
-Why: a run's stage scores 6 candidates on 12 trials (the section's first 6 worlds x 2 seeds), and
-draws that score alike there still differ on eval (docs/rider.md, "Measured: the final actor picked
-on the train section's worlds"): 12 trials is a small sample. Here every candidate of the given runs
-is first scored on its own run's stage trials (the section's first 6 worlds x 2 seeds, stored by the
-stage, so not rerun when `world` is the run's training world); the `finalists` best go on to the
-section's next worlds (`variants` in all, the same trial seeds), and the one with the most goals
+Why: a run's stage scores its candidates on a few trials (until session 24, 6 candidates on the
+section's first 6 worlds x 2 seeds; since, 3 on its first 12 worlds x 2), and draws that score alike
+there still differ on eval (docs/rider.md, "Measured: the final actor picked on the train section's
+worlds"). Here every candidate of the given runs is first scored on its own run's stage trials (as
+many worlds as its stage scored, read from the run's `validation` record; stored by the stage, so
+not rerun when `world` is the run's training world); the `finalists` best go on to the section's
+next worlds (`variants` in all, the same trial seeds), and the one with the most goals
 over all of them, then the longest mean distance, then the earlier in `runs` and the lower
 candidate number, is kept. Trials are stored in each run's own validation store
 (`trainer.candidate_folder`), so a stopped pick resumes without rerunning one. Never the eval
@@ -72,20 +73,34 @@ def candidate_files(run: Path) -> list[tuple[int, Path]]:
     return numbered
 
 
-def pick(runs: list[Path], finalists: int = 5, variants: int = 12, world: str = "urban",
+def stage_worlds(run: Path, trials: int) -> int:
+    """How many of the section's worlds `run`'s own stage scored (its trials per candidate, as the
+    checkpoint records them, over `trials` seeds a world)."""
+    scored = load_checkpoint(run).meta.get("validation")
+    if not scored:
+        raise UserError(f"{run} records no stage scores (`validation`): its stage cannot be reused")
+    return scored[0]["trials"] // trials
+
+
+def pick(runs: list[Path], finalists: int = 5, variants: int = 24, world: str = "urban",
          section: str = "train", progress: bool = True) -> tuple[Candidate, list[Candidate]]:
     """Score, then widen the `finalists` best; returns the kept candidate and every candidate."""
     stage = BUDGETS["full"]
     trials = stage.validation_trials
-    if variants <= stage.validation_variants:
-        raise UserError(f"--variants {variants}: must be more than the stage's "
-                        f"{stage.validation_variants} worlds")
     if finalists < 1:
         raise UserError("--finalists must be at least 1")
+    files = {run: candidate_files(run) for run in runs}
+    sizes = {stage_worlds(run, trials) for run in runs}
+    if len(sizes) > 1:  # goals on 12 trials and on 24 do not rank together
+        raise UserError(f"the runs' stages scored different numbers of worlds ({sorted(sizes)}): "
+                        "pick among runs of one stage size")
+    stage_size = sizes.pop()
+    if variants <= stage_size:
+        raise UserError(f"--variants {variants}: must be more than the stage's {stage_size} worlds")
     pool: list[Candidate] = []
     for run in runs:
-        for number, file in candidate_files(run):
-            score = score_candidate(len(pool), file, world, section, stage.validation_variants, trials,
+        for number, file in files[run]:
+            score = score_candidate(len(pool), file, world, section, stage_size, trials,
                                     validation_store(run), stage.validation_seconds, progress)
             pool.append(Candidate(run, number, file, score))
     ranked = sorted(pool, key=lambda c: rank_key(c.stage), reverse=True)
@@ -122,7 +137,7 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--runs", nargs="+", type=Path, required=True, help="finished runs' checkpoints")
     parser.add_argument("--out", type=Path, required=True, help="where the kept candidate is written")
     parser.add_argument("--finalists", type=int, default=5)
-    parser.add_argument("--variants", type=int, default=12, help="the train section's first K worlds")
+    parser.add_argument("--variants", type=int, default=24, help="the train section's first K worlds")
     parser.add_argument("--world", default="urban", help="the runs' training world (its train section)")
     args = parser.parse_args(argv)
     try:

@@ -7,7 +7,8 @@ and generated train-section worlds, 8 trials each, the draws ranked as on eval (
 "Measured: B_w as four members"); over 14 draws scored on 12 such trials, those at 5 or more goals
 reached the eval goal in 18 of 35 trials, the rest in 3 of 35, though the draw it rates best may
 still fail eval ("Measured: the final actor picked on the train section's worlds"). The candidates
-are the final actor and refits of it; each drives the same trials (the section's first `variants`
+are the final actor and refits of it, and with `Budget.rounds_candidate` first the rounds' actor,
+from before the final fit; each drives the same trials (the section's first `variants`
 generated worlds, `trials` seeds on each) through the benchmark's own runner, so a stopped stage
 resumes from its store without rerunning a finished trial. The pick: most goals, then the longest
 mean distance (a trial lost to the harness counts as a failure at 0 m), then the lowest index.

@@ -304,9 +304,10 @@ class Budget:
     behavior_members: int = 0  # after the final fit: B_w as this many members, each the final actor
     # and critic fitted final_behavior_updates more times with its own seed; `rider` drives the mean
     # of their mean commands (trainer._behavior_members says why); 0 or 1: one actor
-    final_candidates: int = 0  # after the final fit (before any members): the final actor and this
-    # many minus one refits of it, each driven on validation trials on the training section's worlds;
-    # the one with the most goals is kept (methods/rider/validation.py says why); 0 or 1: no choice
+    final_candidates: int = 0  # after the final fit (before any members): this many actors, the final
+    # actor and refits of it (with rounds_candidate, the rounds' actor first), each driven on validation
+    # trials on the training section's worlds; the one with the most goals is kept
+    # (methods/rider/validation.py says why); 0 or 1: no choice
     rounds_candidate: bool = False  # candidate 0 is the rounds' actor (before the final fit), then the
     # final actor and its refits: on session 23's run the rounds' actor validated at 9 of 24, the
     # final fit's at 6 (docs/rider.md, "Measured: a full run with rendered frames")

@@ -804,3 +804,19 @@ def test_rider_settings_are_checked_by_name_and_type():
                           ({"kl_wieght": 0.1}, "did you mean 'kl_weight'")]:
         with pytest.raises(UserError, match=fragment):
             RiderConfig().with_settings(bad)
+
+
+def test_a_fresh_full_run_takes_its_budgets_settings_and_a_resumed_run_its_checkpoints():
+    """`--budget full` trains with rendered frames without a `--set` (the shipped design), `--set`
+    still overrides them, a quick run renders nothing, and a resumed run is given none of them (its
+    checkpoint keeps the fields it was trained with, so an older run resumes as it was)."""
+    from rider_bench.methods.rider import config, trainer
+
+    full = config.BUDGETS["full"]
+    assert trainer.run_settings(full, {}, resumed=False) == {"rendered_frames": 100_000,
+                                                             "rendered_pretrain_updates": 500}
+    assert trainer.run_settings(full, {"rendered_frames": 0}, resumed=False)["rendered_frames"] == 0
+    assert trainer.run_settings(full, {"gamma": 0.97}, resumed=True) == {"gamma": 0.97}
+    assert trainer.run_settings(config.BUDGETS["quick"], {}, resumed=False) == {}
+    fresh = RiderConfig().with_settings(trainer.run_settings(full, {}, resumed=False))
+    assert fresh.rendered_frames == 100_000

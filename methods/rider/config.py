@@ -115,7 +115,10 @@ class RiderConfig:
     # (docs/rider.md, "what a start map can say"); the sweep-map runs of 20 Dec used 0.75 m
     # --- emulated rehearsals, eq. (3) ---
     horizon: int = 15  # H, imagined steps (2 s at 7.5 Hz)
-    gamma: float = 0.97
+    gamma: float = 0.99  # 100 model steps (13 s) weigh in a return, longer than the 10 s without
+    # progress that end a trial as stuck. 21 Dec, session 25: at 0.97 (4.4 s) the rendered design's
+    # rounds' actors validated at 9 and 7 of 24, at 0.99 at 18 of 24 with no collision
+    # (docs/rider.md, "Measured: gamma 0.99")
     lam: float = 0.95  # lambda-return mixing
     actor_entropy: float = 3e-4  # weight of the action-entropy bonus (DreamerV3's, with returns
     # normalised). Measured on the 85-min world model, a fresh actor after 200 updates at the final
@@ -315,6 +318,8 @@ class Budget:
     validation_trials: int = 1  # trial seeds on each of them
     validation_seconds: float | None = None  # simulated limit of a validation trial (None: the
     # benchmark's, 60 s + route length / 0.5 m/s)
+    settings: tuple[tuple[str, object], ...] = ()  # RiderConfig fields a fresh run of this budget
+    # sets (`--set` overrides them; a resumed run keeps its checkpoint's)
 
 
 BUDGETS: dict[str, Budget] = {
@@ -341,7 +346,11 @@ BUDGETS: dict[str, Budget] = {
                    # trials said 9 against 6 (validation.py; docs/rider.md, "Measured: the final
                    # actor picked" and "a full run with rendered frames")
                    final_candidates=3, rounds_candidate=True, validation_variants=12,
-                   validation_trials=2),
+                   validation_trials=2,
+                   # 100,000 frames cast without physics, 500 pretraining batches: the model meets
+                   # its three targets in both draws of sessions 23-24, and with gamma 0.99 the
+                   # run's actor validated at 18 of 24 (docs/rider.md, "Rendered frames", "gamma")
+                   settings=(("rendered_frames", 100_000), ("rendered_pretrain_updates", 500))),
 }
 
 

@@ -187,6 +187,13 @@ class Learner:
         return rows
 
 
+def run_settings(plan: Budget, settings: dict, resumed: bool) -> dict:
+    """The RiderConfig fields a run sets: a fresh run's budget's own (`Budget.settings`) under its
+    `--set` list; a resumed run only its `--set` list (its checkpoint keeps the fields it was
+    trained with)."""
+    return dict(settings) if resumed else {**dict(plan.settings), **settings}
+
+
 def _default_paths(budget: Budget, out: Path | None, resume: Path | None = None) -> tuple[Path, Path]:
     """(checkpoint, log) of a run. A resumed run without `out` goes on writing the checkpoint it
     resumes (and so keeps its log and episode folder), not the shipped path."""
@@ -290,7 +297,7 @@ def train(world: str | World = "urban", section: str = "train", budget: str = "f
     torch.set_num_threads(1)
     plan = get_budget(budget)
     out, log_path = _default_paths(plan, out, resume)
-    settings = settings or {}
+    settings = run_settings(plan, settings or {}, resumed=resume is not None)
     cfg = RiderConfig().with_settings(settings)
     rng = np.random.default_rng(seed + (1 if resume else 0))
     gen = torch.Generator().manual_seed(seed + (1 if resume else 0))

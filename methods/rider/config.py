@@ -40,11 +40,11 @@ SHAPE_FIELDS = ("latent_dim", "min_std", "max_std", "image_channels", "elevation
 
 @dataclass(frozen=True)
 class RiderConfig:
-    # The defaults are the shipped checkpoint's design (the sweep-map design of 20 Dec, shipped
-    # 21 Dec: 110 min of rounds, then the candidate stage, with `--seed 1`); the arc-danger design
-    # it replaced (17 Dec) is `--set continuation_head_in_rehearsal=true --set sweep_head=false
-    # --set swept_map=bearing --set swept_contact_margin=0.0 --set d_min_body=1.5
-    # --set ttc_band_balanced=false` (docs/rider.md).
+    # The defaults are the shipped checkpoint's design (the sweep-map design of 20 Dec with gamma
+    # 0.99; `--budget full --seed 1`, session 25, which adds the rendered frames: Budget.settings);
+    # the arc-danger design it replaced (17 Dec) is `--set continuation_head_in_rehearsal=true
+    # --set sweep_head=false --set swept_map=bearing --set swept_contact_margin=0.0
+    # --set d_min_body=1.5 --set ttc_band_balanced=false --set gamma=0.97` (docs/rider.md).
     # --- latent space (T_u and D_v) ---
     latent_dim: int = 32  # q, size of the traversability representation z
     min_std: float = 0.1  # floor on the std of every latent Gaussian (keeps KL finite)

@@ -808,8 +808,8 @@ def test_rider_settings_are_checked_by_name_and_type():
 
 def test_a_fresh_full_run_takes_its_budgets_settings_and_a_resumed_run_its_checkpoints():
     """`--budget full` trains with rendered frames without a `--set` (the shipped design), `--set`
-    still overrides them, a quick run renders nothing, and a resumed run is given none of them (its
-    checkpoint keeps the fields it was trained with, so an older run resumes as it was)."""
+    still overrides them, a quick run renders nothing, and a resumed run is given none of them (both
+    are shape fields, which its checkpoint keeps, so an older run resumes as it was)."""
     from rider_bench.methods.rider import config, trainer
 
     full = config.BUDGETS["full"]

@@ -319,7 +319,7 @@ class Budget:
     validation_seconds: float | None = None  # simulated limit of a validation trial (None: the
     # benchmark's, 60 s + route length / 0.5 m/s)
     settings: tuple[tuple[str, object], ...] = ()  # RiderConfig fields a fresh run of this budget
-    # sets (`--set` overrides them; a resumed run keeps its checkpoint's)
+    # sets (`--set` overrides them; a resumed run keeps its checkpoint's shape fields)
 
 
 BUDGETS: dict[str, Budget] = {
@@ -328,7 +328,7 @@ BUDGETS: dict[str, Budget] = {
                     replay_steps=2_000, route_length=25.0, batch_windows=4, final_dynamics_updates=10,
                     final_behavior_updates=6, behavior_members=2, final_candidates=2,
                     validation_seconds=6.0),
-    # 76 min of rounds, about 3 of the final fit and about 20 of the candidate stage: at most 2 h
+    # 76 min of rounds, about 3 of the final fit and about 26 of the candidate stage: at most 2 h
     # from nothing, one command (issue 13). Until 21 Dec, session 22, "full" was 110 min of rounds
     # and the stage a budget of its own ("validated"), 148 min in all (docs/rider.md, "Budgets").
     "full": Budget(name="full", rounds=100_000, max_minutes=76.0, episodes_per_round=0, episode_seconds=25.0,

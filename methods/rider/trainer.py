@@ -29,7 +29,7 @@ from rider_bench.worlds.world import World
 from .behavior import mirror_asymmetry, scale_action
 from .checkpoint import RiderNetworks, load_checkpoint, save_checkpoint
 from .collection import EpisodeFolder, make_policies, policy_for_episode, start_background, stop_background
-from .config import Budget, RiderConfig, get_budget
+from .config import SHAPE_FIELDS, Budget, RiderConfig, get_budget
 from .data import Collector, ReplayBuffer
 from .dynamics_refit import LatentReplay, refit_dynamics, residual_config
 from .features import MIRROR_PLANE, encoder_inputs, frame_arrays, goal_features, mirror_inputs
@@ -188,10 +188,11 @@ class Learner:
 
 
 def run_settings(plan: Budget, settings: dict, resumed: bool) -> dict:
-    """The RiderConfig fields a run sets: a fresh run's budget's own (`Budget.settings`) under its
-    `--set` list; a resumed run only its `--set` list (its checkpoint keeps the fields it was
-    trained with)."""
-    return dict(settings) if resumed else {**dict(plan.settings), **settings}
+    """The RiderConfig fields a run sets: its budget's own (`Budget.settings`) under its `--set`
+    list. A resumed run is given none of the budget's shape fields (SHAPE_FIELDS: its checkpoint
+    keeps those it was trained with), but its training settings, as a fresh run is."""
+    budget = {k: v for k, v in plan.settings if not (resumed and k in SHAPE_FIELDS)}
+    return {**budget, **settings}
 
 
 def _default_paths(budget: Budget, out: Path | None, resume: Path | None = None) -> tuple[Path, Path]:

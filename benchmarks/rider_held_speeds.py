@@ -33,11 +33,9 @@ SKIP_FRAMES = 20  # the first frames, before the robot has reached speed
 
 
 @torch.no_grad()
-def held_speed_scores(nets, rec, speed: float) -> dict:
-    """One straight command of `speed` m/s held from every frame of `rec` (after SKIP_FRAMES)."""
+def held_speed_scores(nets, z0: torch.Tensor, waypoint0: torch.Tensor, speed: float) -> dict:
+    """One straight command of `speed` m/s held from every start latent z0 (N, q), waypoint0 (N, 2)."""
     cfg = nets.cfg
-    z0 = episode_latents(nets, rec)[SKIP_FRAMES:]
-    waypoint0 = torch.as_tensor(rec.arrays["waypoint"][SKIP_FRAMES:]).float()
     command = normalise_action(speed, 0.0, cfg.max_speed, cfg.max_omega, cfg.reverse_fraction)
     command = command[None].expand(len(z0), 2)
     parts: dict[str, torch.Tensor] = {}
@@ -71,8 +69,8 @@ def main(argv: list[str] | None = None) -> None:
         waypoint = torch.as_tensor(rec.arrays["waypoint"][SKIP_FRAMES:]).float()
         actor = nets.actor.mode(z, goal_features(waypoint, nets.cfg.goal_feature_range)).mean(0)
         print(f"{path}: actor mean (normalised) {[round(x, 3) for x in actor.tolist()]}")
-        for speed in args.speeds:
-            print(f"  {speed:+.2f} m/s {json.dumps(held_speed_scores(nets, rec, speed))}")
+        for speed in args.speeds:  # the frames are encoded once per checkpoint, above
+            print(f"  {speed:+.2f} m/s {json.dumps(held_speed_scores(nets, z, waypoint, speed))}")
 
 
 if __name__ == "__main__":

@@ -34,6 +34,11 @@ def commanded_speeds(action: np.ndarray, cfg) -> np.ndarray:
     return scale_action(action, cfg.max_speed, cfg.max_omega, cfg.reverse_fraction)[:, 0].numpy()
 
 
+def front_clearance(arrays) -> np.ndarray:
+    """(T,) true footprint clearance ahead (the three front sectors' minimum), metres."""
+    return arrays["clearance"][:, FRONT_SECTORS].min(axis=1)
+
+
 def reverse_summary(speeds: np.ndarray, front: np.ndarray) -> dict:
     """Share of commands with v < 0 and the median true front clearance at them."""
     backwards = speeds < 0.0
@@ -58,8 +63,7 @@ def main(argv: list[str] | None = None) -> None:
     cfg = load_checkpoint(args.checkpoint).cfg
     for variant in range(args.variants):
         _, rec = drive("urban", args.seconds, args.checkpoint, section=args.section, variant=variant)
-        front = rec.arrays["clearance"][:, FRONT_SECTORS].min(axis=1)
-        summary = reverse_summary(commanded_speeds(rec.arrays["action"], cfg), front)
+        summary = reverse_summary(commanded_speeds(rec.arrays["action"], cfg), front_clearance(rec.arrays))
         print(f"mean actor, {args.section} world {variant}: {rec.reason}, {rec.progress:.1f} m, {summary}")
 
     if args.episodes_dir:
@@ -69,7 +73,7 @@ def main(argv: list[str] | None = None) -> None:
             with np.load(path) as data:  # only the small arrays: the images make whole episodes slow
                 policy = json.loads(str(data["meta"]))["policy"]
                 speeds[policy].append(commanded_speeds(data["action"], cfg))
-                fronts[policy].append(data["clearance"][:, FRONT_SECTORS].min(axis=1))
+                fronts[policy].append(front_clearance(data))
         for policy in sorted(speeds):
             summary = reverse_summary(np.concatenate(speeds[policy]), np.concatenate(fronts[policy]))
             print(f"recorded, {policy} ({len(speeds[policy])} episodes): {summary}")

@@ -26,7 +26,7 @@ bench: install
 
 # The full paper protocol: both worlds, every planner, 5 trials, 2 workers, one pool of trials.
 # --act-timeout 10: a shared, loaded machine can stretch one act() past the 2 s default.
-PROTOCOL_PLANNERS := mppi-s,mppi-g,tral,ecgm,rider,rider-select,rider-sampled,sb3-ppo,pursuit
+PROTOCOL_PLANNERS := mppi-s,mppi-g,tral,ecgm,rider,rider-mean,rider-select,sb3-ppo,pursuit
 tables: install
 	$(BIN)/rider-bench run --world urban,marsh --planners $(PROTOCOL_PLANNERS) --workers 2 --act-timeout 10
 	$(BIN)/rider-bench table --paper --format md --out results/tables

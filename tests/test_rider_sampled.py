@@ -1,11 +1,14 @@
-"""rider-sampled: the actor's action drawn once per model period and held (methods/rider/sampled.py)."""
+"""`rider`: the actor's action drawn once per model period and held, as eq. (4) writes it
+(methods/rider/sampled.py); `rider-mean` runs the mean."""
 
 from __future__ import annotations
 
 import torch
 
+from rider_bench.methods.rider.behavior import Actor
 from rider_bench.methods.rider.planner import RiderPlanner
 from rider_bench.methods.rider.sampled import RiderSampledPlanner
+from rider_bench.registry import load_planner
 
 
 def draws(planner: RiderSampledPlanner, seed: int, steps: int) -> list[torch.Tensor]:
@@ -37,3 +40,31 @@ def test_the_draws_spread_around_the_mean_the_rider_planner_runs():
     assert samples.std(dim=0).min() > 0.0 and (samples.abs() <= 1.0).all()
     # tanh of the pre-tanh mean: the draws' median lies near it
     assert torch.allclose(samples.median(dim=0).values, mean[0], atol=0.25)
+
+
+class Fixed(Actor):
+    """An actor whose every draw is one fixed pre-tanh command."""
+
+    def __init__(self, cfg, command: float) -> None:
+        super().__init__(cfg)
+        self.command = command
+
+    def sample(self, z, goal, generator):
+        return torch.full((len(z), 2), self.command)
+
+
+def test_with_several_members_each_draw_comes_from_one_member_picked_by_the_trial_seed():
+    planner = RiderSampledPlanner()
+    planner.nets.actor = Fixed(planner.cfg, 0.5)
+    planner.nets.ensemble = [(Fixed(planner.cfg, -0.5), planner.nets.critic)]
+    picked = [round(float(a[0, 0]), 4) for a in draws(planner, seed=1, steps=80)[::2]]
+    assert set(picked) == {round(float(torch.tanh(torch.tensor(0.5))), 4),
+                           round(float(torch.tanh(torch.tensor(-0.5))), 4)}
+    assert picked == [round(float(a[0, 0]), 4) for a in draws(planner, seed=1, steps=80)[::2]]
+
+
+def test_rider_is_the_draw_and_rider_mean_the_mean():
+    assert isinstance(load_planner("rider"), RiderSampledPlanner)
+    mean = load_planner("rider-mean")
+    assert type(mean) is RiderPlanner and mean.name == "rider-mean"
+    assert load_planner("rider").config()["execution"].startswith("sampled")

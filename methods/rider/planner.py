@@ -1,8 +1,10 @@
-"""RiderPlanner: execution as the paper's section III-B describes.
+"""RiderPlanner: execution as the paper's section III-B describes, with the actor's mean (`rider-mean`).
 
 z comes from T_u when a frame arrives and from D_v between frames; the waypoint g is moved
 by the motion head between frames; the action is the actor's mean (deterministic), or, for a
-checkpoint whose B_w has several members (`Budget.behavior_members`), the mean of their means. The model
+checkpoint whose B_w has several members (`Budget.behavior_members`), the mean of their means.
+`rider` itself draws the action, as eq. (4) writes it (`sampled.RiderSampledPlanner`); this class
+is its base, the base of every other RIDER variant, and the mean-action ablation. The model
 advances one D_v step per model period (1 / cfg.model_hz), so the planner can act
 faster than frames arrive and faster than it was trained (e.g. 45 Hz with frames at 8-10 Hz).
 """
@@ -27,7 +29,7 @@ DEFAULT_CHECKPOINT = Path(__file__).resolve().parent.parent / "checkpoints" / "r
 
 
 class RiderPlanner:
-    name = "rider"
+    name = "rider-mean"
     default_checkpoint: ClassVar[Path | None] = DEFAULT_CHECKPOINT
 
     def __init__(self, checkpoint: str | Path | None = None) -> None:

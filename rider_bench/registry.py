@@ -61,6 +61,12 @@ def _origin(ep: EntryPoint) -> str:
     return "built-in" if dist == BUILTIN_DIST else f"plugin {dist}"
 
 
+# Built-in names that were renamed: a stale command line gets the new name, not a guess.
+RENAMED_PLANNERS = {
+    "rider-sampled": "it is `rider` since 22 Dec 2026 (eq. (4)'s draw); the actor's mean is `rider-mean`",
+}
+
+
 def is_target(name: str) -> bool:
     """True for an explicit `module:Class` (as opposed to a registered name)."""
     return ":" in name
@@ -74,6 +80,8 @@ def resolve(name_or_target: str) -> PlannerRef:
             raise PlannerLoadError(f"bad planner target '{name}' (expected module:Class)")
         return PlannerRef(label=name, target=name, origin=f"module {module}")
     eps = _entry_points()
+    if name not in eps and name in RENAMED_PLANNERS:
+        raise PlannerLoadError(f"planner '{name}' was renamed: {RENAMED_PLANNERS[name]}")
     if name not in eps:
         raise PlannerLoadError(unknown("planner", name, sorted(eps), more="or give module:Class"))
     ep = eps[name]

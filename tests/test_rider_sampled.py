@@ -3,12 +3,13 @@
 
 from __future__ import annotations
 
+import pytest
 import torch
 
 from rider_bench.methods.rider.behavior import Actor
 from rider_bench.methods.rider.planner import RiderPlanner
 from rider_bench.methods.rider.sampled import RiderSampledPlanner
-from rider_bench.registry import load_planner
+from rider_bench.registry import PlannerLoadError, load_planner
 
 
 def draws(planner: RiderSampledPlanner, seed: int, steps: int) -> list[torch.Tensor]:
@@ -68,3 +69,8 @@ def test_rider_is_the_draw_and_rider_mean_the_mean():
     mean = load_planner("rider-mean")
     assert type(mean) is RiderPlanner and mean.name == "rider-mean"
     assert load_planner("rider").config()["execution"].startswith("sampled")
+
+
+def test_the_retired_name_says_what_it_became():
+    with pytest.raises(PlannerLoadError, match="renamed: it is `rider`"):
+        load_planner("rider-sampled")

@@ -25,7 +25,7 @@ from rider_bench.methods.rider.behavior import normalise_action
 from rider_bench.methods.rider.checkpoint import load_checkpoint
 from rider_bench.methods.rider.diagnostics import episode_latents
 from rider_bench.methods.rider.features import goal_features
-from rider_bench.methods.rider.rehearsal import held_command_returns, imagined_step, start_map
+from rider_bench.methods.rider.rehearsal import held_command_returns
 from rider_bench.methods.rider.stop_diagnosis import drive
 from rider_bench.rewards import FINAL_WEIGHTS
 
@@ -39,12 +39,11 @@ def held_speed_scores(nets, z0: torch.Tensor, waypoint0: torch.Tensor, speed: fl
     command = normalise_action(speed, 0.0, cfg.max_speed, cfg.max_omega, cfg.reverse_fraction)
     command = command[None].expand(len(z0), 2)
     parts: dict[str, torch.Tensor] = {}
+    end: dict[str, torch.Tensor] = {}  # the one rollout's end waypoint (the command is held throughout)
     total = held_command_returns(nets.model, nets.actor, z0, waypoint0, command,
                                  torch.full((len(z0),), cfg.horizon), FINAL_WEIGHTS, cfg,
-                                 critic=nets.critic, breakdown=parts)
-    z, waypoint, swept = z0, waypoint0, start_map(nets.model, z0, cfg)
-    for _ in range(cfg.horizon):
-        z, waypoint, _, _ = imagined_step(nets.model, z, waypoint, command, FINAL_WEIGHTS, cfg, None, swept)
+                                 critic=nets.critic, breakdown=parts, end=end)
+    waypoint = end["waypoint"]
     return {"return_with_critic": round(float(total.mean()), 2),
             **{name: round(float(part.mean()), 2) for name, part in parts.items()},
             "waypoint_approach_m": round(float((waypoint0.norm(dim=-1) - waypoint.norm(dim=-1)).mean()), 2),

@@ -63,6 +63,22 @@ def _stored_world_name(trials: pd.DataFrame, world: str) -> str:
         raise UserError(f"cannot read world spec {world}: {exc.strerror}") from None
 
 
+def _chosen_planners(option: str | None, trials: pd.DataFrame, also: frozenset[str] | set[str] = frozenset()
+                     ) -> list[str] | None:
+    """The --planners list, each name checked against the stored trials' planners (and `also`)."""
+    if option is None:
+        return None
+    chosen = [p.strip() for p in option.split(",") if p.strip()]
+    if not chosen:
+        raise UserError("--planners is empty")
+    known = set(trials["planner"].astype(str)) | set(also)
+    missing = [p for p in chosen if p not in known]
+    if missing:
+        raise UserError(f"--planners: no stored trials of {', '.join(missing)} "
+                        f"(stored: {', '.join(sorted(known)) or 'none'})")
+    return chosen
+
+
 def _check_positive(name: str, value: float | None) -> None:
     if value is not None and not value > 0:
         raise UserError(f"{name} must be a positive number (got {value})")
@@ -88,6 +104,8 @@ def table_command(
                                         help="The extended table instead: trials on each world's first K "
                                         "generated variants, per world and pooled, with 95% intervals "
                                         "(file table_extended.*)."),
+    planners: str | None = typer.Option(None, "--planners", "-p", help="Comma-separated planners to show "
+                                        "[default: every stored one]."),
 ) -> None:
     """Tables I (urban) and II (marsh) in the paper's form: FR, DT and TT per method.
 
@@ -116,15 +134,21 @@ def table_command(
             known = ", ".join(sorted(stored)) or "none"
             raise UserError(f"no {section} trials of world '{world}' in {db} (stored worlds: {known})")
         worlds = [name]
+    from rider_bench.paper_values import PAPER_PLANNERS
+
+    chosen = _chosen_planners(planners, trials, also=set(PAPER_PLANNERS) if paper else set())
     try:
         if variants is not None:
             from rider_bench.suite_table import build_suite_table
 
+            if chosen is not None:
+                trials = trials[trials["planner"].astype(str).isin(chosen)]
             tables = [build_suite_table(trials, variants, worlds, section=section, compare=compare, seed=seed,
                                         obs_hz=obs_hz, control_hz=control_hz, route_length=route_length)]
         else:
             tables = tables_for(trials, worlds, section=section, paper=paper, compare=compare, seed=seed,
-                                obs_hz=obs_hz, control_hz=control_hz, route_length=route_length)
+                                obs_hz=obs_hz, control_hz=control_hz, route_length=route_length,
+                                planners=chosen)
     except ValueError as exc:  # e.g. --compare names a planner without trials
         raise UserError(str(exc)) from None
     console = _console()
@@ -150,6 +174,8 @@ def plot_trajectories_command(
     control_hz: float = typer.Option(15.0, "--control-hz", help="Only trials at this control rate."),
     route_length: float | None = typer.Option(None, "--route-length", help="Only trials on a route cut to "
                                               "this many metres [default: the full route]."),
+    planners: str | None = typer.Option(None, "--planners", "-p", help="Comma-separated planners to draw "
+                                        "[default: every stored one]."),
 ) -> None:
     """Every planner's stored paths on the world's map; a marker per failure reason, labelled by cause."""
     from rider_bench.metrics import select_protocol
@@ -166,6 +192,9 @@ def plot_trajectories_command(
     except WorldSpecError as exc:
         raise UserError(str(exc)) from None
     trials = _read_trials(db, section)
+    chosen = _chosen_planners(planners, trials)
+    if chosen is not None:
+        trials = trials[trials["planner"].astype(str).isin(chosen)]
     selection = select_protocol(trials, the_world.name, section, obs_hz, control_hz, route_length)
     if selection.trials.empty:
         raise UserError(f"no {section} trials of world '{world}' at obs {obs_hz:g} / control "

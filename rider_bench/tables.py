@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import math
 import re
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from io import StringIO
 from pathlib import Path
@@ -116,17 +117,23 @@ def build_table(
     obs_hz: float = 15.0,
     control_hz: float = 15.0,
     route_length: float | None = None,
+    planners: Sequence[str] | None = None,
 ) -> Table:
     """Table for one world from ``Store.trials()``-shaped rows.
 
     ``compare`` names a planner (registry name) that every other planner's failures are
-    tested against with Fisher's exact test; it must have trials in this table.
+    tested against with Fisher's exact test; it must have trials in this table. ``planners``
+    keeps only those rows (the measured and, with ``paper``, the published ones).
     """
+    if planners is not None:
+        trials = trials[trials["planner"].astype(str).isin(planners)]
     selection = select_protocol(trials, world, section, obs_hz, control_hz, route_length)
     summary = summarize(selection.trials, by=("planner",)) if not selection.trials.empty else None
     measured = {} if summary is None else {r["planner"]: r for _, r in summary.iterrows()}
     paper_rows = PAPER_TABLES.get(world, {}) if paper else {}
-    planners = sorted(set(measured) | set(paper_rows), key=planner_sort_key)
+    if planners is not None:
+        paper_rows = {k: v for k, v in paper_rows.items() if k in planners}
+    shown = sorted(set(measured) | set(paper_rows), key=planner_sort_key)
 
     if compare is not None and compare not in measured:
         known = ", ".join(sorted(measured)) or "none"
@@ -149,7 +156,7 @@ def build_table(
     numbers: list[dict[str, object]] = []
     any_dagger = False
     not_run: list[str] = []
-    for planner in planners:
+    for planner in shown:
         m = measured.get(planner)
         record: dict[str, object] = {"world": world, "section": section, "method": display_name(planner),
                                      "planner": planner}

@@ -57,8 +57,26 @@ def test_table_rich_prints_both_paper_tables(db, tmp_path):
     assert "Table I" in result.output and "Table II" in result.output and "414.02" in result.output
 
 
+def test_table_planners_keeps_only_the_named_rows(db):
+    result = runner.invoke(app, ["table", "--db", str(db), "--world", "urban", "--format", "md", "--paper",
+                                 "--planners", "rider"])
+    assert result.exit_code == 0, result.output
+    assert "| RIDER | 1 | 1 | 562.50 (±1.29) |" in result.output
+    # neither the measured TRAL row nor the paper's rows of unnamed methods are shown
+    assert "TRAL" not in result.output and "MPPI" not in result.output
+
+
+def test_table_planners_keeps_the_paper_row_of_a_named_method_without_trials(db):
+    result = runner.invoke(app, ["table", "--db", str(db), "--world", "urban", "--format", "md", "--paper",
+                                 "--planners", "mppi-g"])
+    assert result.exit_code == 0, result.output
+    assert "| MPPI-G | not run |" in result.output and "RIDER" not in result.output
+
+
 @pytest.mark.parametrize(("args", "message"), [
     (["table", "--db", "MISSING"], "no results database"),
+    (["table", "--planners", "rider,nobody"], "--planners: no stored trials of nobody (stored: rider, tral)"),
+    (["table", "--planners", " , "], "--planners is empty"),
     (["table", "--world", "nowhere"], "no eval trials of world 'nowhere'"),
     (["table", "--format", "html"], "unknown --format 'html'"),
     (["table", "--compare", "ecgm"], "--compare 'ecgm'"),

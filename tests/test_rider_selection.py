@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 from dataclasses import replace
 
+import pytest
 import torch
 
 from rider_bench.methods.rider.behavior import Actor, scale_action
@@ -193,3 +194,19 @@ def test_with_the_swept_clearance_a_wall_the_start_frame_saw_stops_a_model_that_
     cfg = replace(CFG, swept_contact_margin=0.5)
     on = score_plans(Forgetful(cfg), Actor(cfg), zero_critic, near_wall, waypoint, commands, holds, cfg)
     assert on[1] > on[0]
+
+
+def test_a_held_rollout_reports_where_its_waypoint_ends():
+    from rider_bench.methods.rider.rehearsal import held_command_returns
+    from rider_bench.rewards import FINAL_WEIGHTS
+
+    model, actor = WallAhead(CFG), Actor(CFG)
+    commands = torch.tensor([[1.0, 0.0], [-1.0, 0.0]])  # full speed, standing still; whole horizon
+    holds = torch.tensor([CFG.horizon, CFG.horizon])
+    end: dict[str, torch.Tensor] = {}
+    held_command_returns(model, actor, torch.tensor([[100.0, 0, 0, 0]]).expand(2, -1),
+                         torch.tensor([[30.0, 0.0]]).expand(2, -1), commands, holds, FINAL_WEIGHTS, CFG,
+                         end=end)
+    travelled = CFG.max_speed * CFG.horizon / CFG.model_hz  # straight at full speed for the horizon
+    assert end["waypoint"][0].tolist() == pytest.approx([30.0 - travelled, 0.0], abs=1e-4)
+    assert end["waypoint"][1].tolist() == pytest.approx([30.0, 0.0], abs=1e-4)

@@ -318,6 +318,8 @@ class Budget:
     validation_trials: int = 1  # trial seeds on each of them
     validation_seconds: float | None = None  # simulated limit of a validation trial (None: the
     # benchmark's, 60 s + route length / 0.5 m/s)
+    scratch_gb: float = 0.0  # what a run writes beside its checkpoint (episodes, rendered frames),
+    # checked against the free disk before it starts (disk_space.py)
     settings: tuple[tuple[str, object], ...] = ()  # RiderConfig fields a fresh run of this budget
     # sets (`--set` overrides them; a resumed run keeps its checkpoint's shape fields)
 
@@ -346,7 +348,7 @@ BUDGETS: dict[str, Budget] = {
                    # trials said 9 against 6 (validation.py; docs/rider.md, "Measured: the final
                    # actor picked" and "a full run with rendered frames")
                    final_candidates=3, rounds_candidate=True, validation_variants=12,
-                   validation_trials=2,
+                   validation_trials=2, scratch_gb=10.0,  # 9 GB measured (disk_space.py)
                    # 100,000 frames cast without physics, 500 pretraining batches: the model meets
                    # its three targets in both draws of sessions 23-24, and with gamma 0.99 the
                    # run's actor validated at 18 of 24 (docs/rider.md, "Rendered frames", "gamma")

@@ -261,16 +261,18 @@ def held_command_returns(model: ImaginationModel, actor: Actor, z0: torch.Tensor
                          commands: torch.Tensor, holds: torch.Tensor, weights: tuple[float, float, float],
                          cfg: RiderConfig, critic: Critic | None = None,
                          continuation_discount: bool = True,
-                         breakdown: dict[str, torch.Tensor] | None = None) -> torch.Tensor:
+                         breakdown: dict[str, torch.Tensor] | None = None,
+                         end: dict[str, torch.Tensor] | None = None) -> torch.Tensor:
     """Imagined H-step return from each start z0 (N, q), waypoint0 (N, 2): commands[i] (normalised,
     (N, 2)) held for holds[i] model steps, then the actor's mean. Return = sum_t gamma^t alive_t r_t,
     plus gamma^H alive_H V(z_H, g_H) with a critic; alive_t is the product of the continuation so
     far (a predicted contact ends the return after its penalty), or 1 without
     `continuation_discount`. -> (N,). Used to plan at execution and by the diagnostics.
     `breakdown`, a dict, receives the same discounted sum split by term (N,) each: "goal",
-    "align", "obstacle" (eq. (2)'s weighted terms), "failure" (the penalty) and "critic"."""
+    "align", "obstacle" (eq. (2)'s weighted terms), "failure" (the penalty) and "critic". `end`, a
+    dict, receives "waypoint" (N, 2): the goal waypoint in the robot frame where each rollout ends."""
     return held_command_rollout(model, actor, z0, waypoint0, commands, holds, weights, cfg, critic,
-                                continuation_discount, breakdown)[0]
+                                continuation_discount, breakdown, end)[0]
 
 
 @torch.no_grad()
@@ -278,7 +280,8 @@ def held_command_rollout(model: ImaginationModel, actor: Actor, z0: torch.Tensor
                          commands: torch.Tensor, holds: torch.Tensor, weights: tuple[float, float, float],
                          cfg: RiderConfig, critic: Critic | None = None,
                          continuation_discount: bool = True,
-                         breakdown: dict[str, torch.Tensor] | None = None
+                         breakdown: dict[str, torch.Tensor] | None = None,
+                         end: dict[str, torch.Tensor] | None = None
                          ) -> tuple[torch.Tensor, torch.Tensor]:
     """`held_command_returns`, and alive_H (N,): the product of every step's survival over the
     horizon, the rehearsal's chance that the plan meets no predicted failure (all ones without
@@ -303,6 +306,8 @@ def held_command_rollout(model: ImaginationModel, actor: Actor, z0: torch.Tensor
         total += end_value
         if breakdown is not None:
             breakdown["critic"] = end_value
+    if end is not None:
+        end["waypoint"] = wp
     return total, alive
 
 

@@ -31,6 +31,7 @@ from .checkpoint import RiderNetworks, load_checkpoint, save_checkpoint
 from .collection import EpisodeFolder, make_policies, policy_for_episode, start_background, stop_background
 from .config import SHAPE_FIELDS, Budget, RiderConfig, get_budget
 from .data import Collector, ReplayBuffer
+from .disk_space import check_free_disk
 from .dynamics_refit import LatentReplay, refit_dynamics, residual_config
 from .features import MIRROR_PLANE, encoder_inputs, frame_arrays, goal_features, mirror_inputs
 from .losses import frame_head_losses, kl_warmup_scale, world_model_losses
@@ -332,6 +333,8 @@ def train(world: str | World = "urban", section: str = "train", budget: str = "f
         if not resume and folder.is_dir():
             shutil.rmtree(folder)  # a fresh run starts from no data
         folder.mkdir(parents=True, exist_ok=True)
+        if not spent:
+            check_free_disk(plan.scratch_gb, folder, [folder, rendered_path(out)])
         (folder / "STOP").unlink(missing_ok=True)
         source = EpisodeFolder(folder)
         if resume:  # the replay comes back from the folder; those episodes are already logged

@@ -79,7 +79,7 @@ def cast_approach(hazard: str, cfg, speed: float):
         if gap < 0.0 or (g.size and g.min() <= 0.0):
             break
         wp = np.array([x, y]) + 15.0 * np.array([np.cos(yaw), np.sin(yaw)])
-        rend._record(frames, i * dt, x, y, yaw, speed, 0.0, g, wp)
+        rend.record(frames, i * dt, x, y, yaw, speed, 0.0, g, wp)
         gaps.append(gap)
         x, y = x + speed * np.cos(yaw) * dt, y + speed * np.sin(yaw) * dt
     return gaps, {k: np.stack(v) for k, v in frames.items()}

@@ -1,13 +1,13 @@
 """Would an urban-trained cell scorer see the marsh trench if the grid carried step heights?
 (docs/rider.md, "Measured: what the urban model reads at the first marsh trench")
 
-T_u's LocalClearance (3x3 convs over the elevation grid -> per-cell obstacle score -> per-sector
+T_u's LocalClearance (encoder.py; 3x3 convs over the elevation grid -> per-cell obstacle score -> per-sector
 clearance) is fitted here alone, supervised, on urban rendered frames (a full run's
 `*_rendered.npz`, urban train section, wedge clearance labels), with three grid inputs:
   height: [height * known, known]            (the shipped input)
   step:   [step3 * known, known]             (max - min of the known heights in each 3x3 window)
   both:   [height * known, step3 * known, known]
-and then read on the straight approaches of approach_probe.py (the marsh eval route's first
+and then read on the straight approaches of rider_hazard_approach.py (the marsh eval route's first
 trench; an urban eval house wall): front-three clearance per input. The trench is not an obstacle
 in any label (the labels know only obstacle bodies); a scorer that reads it as blocked does so by
 transfer from urban obstacles. Measurement only.
@@ -24,10 +24,9 @@ import numpy as np
 import torch
 import torch.nn.functional as F
 from rider_hazard_approach import cast_approach
-from torch import nn
 
 from rider_bench.methods.rider.config import RiderConfig
-from rider_bench.methods.rider.encoder import footprint_coordinates, sector_of_cells, sector_readout
+from rider_bench.methods.rider.encoder import LocalClearance
 
 BIG = 1e3
 
@@ -51,21 +50,6 @@ def inputs(elevation: np.ndarray, known: np.ndarray, kind: str) -> torch.Tensor:
     return torch.cat([e, s, m], 1)
 
 
-class Scorer(nn.Module):
-    def __init__(self, in_ch: int, cap: float, width: int = 16) -> None:
-        super().__init__()
-        self.net = nn.Sequential(nn.Conv2d(in_ch, width, 3, padding=1), nn.ELU(),
-                                 nn.Conv2d(width, width, 3, padding=1), nn.ELU(), nn.Conv2d(width, 1, 1))
-        self.register_buffer("gap", footprint_coordinates()[2].flatten() * 8.0)
-        self.register_buffer("in_sector", sector_of_cells())
-        self.cap = cap
-
-    def forward(self, grid: torch.Tensor) -> torch.Tensor:
-        p = torch.sigmoid(self.net(grid)).flatten(1)
-        dist = self.gap + (self.cap - self.gap).clamp_min(0) * (1 - p)
-        return sector_readout(dist, self.in_sector, self.cap)
-
-
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--rendered", required=True)
@@ -86,7 +70,7 @@ def main() -> None:
     train_idx, test_idx = np.flatnonzero(~held), np.flatnonzero(held)
     front = [7, 0, 1]
     for kind in ("height", "step", "both"):
-        scorer = Scorer(3 if kind == "both" else 2, cap)
+        scorer = LocalClearance(cap, in_channels=3 if kind == "both" else 2)
         opt = torch.optim.Adam(scorer.parameters(), lr=1e-3)
         for _ in range(args.updates):
             idx = rng.choice(train_idx, 256)

@@ -7,6 +7,7 @@ User mistakes raise ``UserError`` (one line); the main CLI prints it and exits w
 from __future__ import annotations
 
 import sys
+from collections.abc import Iterable
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -63,8 +64,7 @@ def _stored_world_name(trials: pd.DataFrame, world: str) -> str:
         raise UserError(f"cannot read world spec {world}: {exc.strerror}") from None
 
 
-def _chosen_planners(option: str | None, trials: pd.DataFrame, also: frozenset[str] | set[str] = frozenset()
-                     ) -> list[str] | None:
+def _chosen_planners(option: str | None, trials: pd.DataFrame, also: Iterable[str] = ()) -> list[str] | None:
     """The --planners list, each name checked against the stored trials' planners (and `also`)."""
     if option is None:
         return None
@@ -77,6 +77,10 @@ def _chosen_planners(option: str | None, trials: pd.DataFrame, also: frozenset[s
         raise UserError(f"--planners: no stored trials of {', '.join(missing)} "
                         f"(stored: {', '.join(sorted(known)) or 'none'})")
     return chosen
+
+
+def _only(trials: pd.DataFrame, chosen: list[str] | None) -> pd.DataFrame:
+    return trials if chosen is None else trials[trials["planner"].astype(str).isin(chosen)]
 
 
 def _check_positive(name: str, value: float | None) -> None:
@@ -136,13 +140,12 @@ def table_command(
         worlds = [name]
     from rider_bench.paper_values import PAPER_PLANNERS
 
-    chosen = _chosen_planners(planners, trials, also=set(PAPER_PLANNERS) if paper else set())
+    chosen = _chosen_planners(planners, trials, also=PAPER_PLANNERS if paper else ())
+    trials = _only(trials, chosen)
     try:
         if variants is not None:
             from rider_bench.suite_table import build_suite_table
 
-            if chosen is not None:
-                trials = trials[trials["planner"].astype(str).isin(chosen)]
             tables = [build_suite_table(trials, variants, worlds, section=section, compare=compare, seed=seed,
                                         obs_hz=obs_hz, control_hz=control_hz, route_length=route_length)]
         else:
@@ -192,9 +195,7 @@ def plot_trajectories_command(
     except WorldSpecError as exc:
         raise UserError(str(exc)) from None
     trials = _read_trials(db, section)
-    chosen = _chosen_planners(planners, trials)
-    if chosen is not None:
-        trials = trials[trials["planner"].astype(str).isin(chosen)]
+    trials = _only(trials, _chosen_planners(planners, trials))
     selection = select_protocol(trials, the_world.name, section, obs_hz, control_hz, route_length)
     if selection.trials.empty:
         raise UserError(f"no {section} trials of world '{world}' at obs {obs_hz:g} / control "

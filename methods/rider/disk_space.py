@@ -27,20 +27,14 @@ def written_bytes(paths: list[Path]) -> int:
     return total
 
 
-def existing_ancestor(path: Path) -> Path:
-    path = Path(path).resolve()
-    while not path.exists():
-        path = path.parent
-    return path
-
-
 def check_free_disk(need_gb: float, where: Path, written: list[Path], free_bytes=None) -> None:
-    """UserError (one line) when the disk holding `where` has less free space than `need_gb` GB
-    less what `written` already holds. `free_bytes` (tests) replaces the disk's own figure."""
+    """UserError (one line) when the disk holding `where` (an existing folder) has less free space
+    than `need_gb` GB less what `written` already holds.
+    `free_bytes` (tests) replaces the disk's own figure."""
     if need_gb <= 0:
         return
     still = need_gb * GB - written_bytes(written)
-    free = shutil.disk_usage(existing_ancestor(where)).free if free_bytes is None else free_bytes
+    free = shutil.disk_usage(where).free if free_bytes is None else free_bytes
     if free < still:
         raise UserError(f"not enough free disk at {where}: this run writes about {need_gb:.0f} GB beside "
                         f"its checkpoint ({still / GB:.1f} GB still to write), {free / GB:.1f} GB free; "

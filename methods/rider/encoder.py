@@ -84,16 +84,17 @@ class LocalClearance(nn.Module):
     unscored one as open ground). The same weights at every cell: what it learns of an obstacle
     in one place holds in every place."""
 
-    def __init__(self, cap: float, width: int = 16) -> None:
+    def __init__(self, cap: float, width: int = 16, in_channels: int = 2) -> None:
         super().__init__()
-        self.net = nn.Sequential(nn.Conv2d(2, width, 3, padding=1), nn.ELU(),
+        self.in_channels = in_channels  # the grid's first channels it reads (height and known-mask)
+        self.net = nn.Sequential(nn.Conv2d(in_channels, width, 3, padding=1), nn.ELU(),
                                  nn.Conv2d(width, width, 3, padding=1), nn.ELU(), nn.Conv2d(width, 1, 1))
         self.register_buffer("gap", footprint_coordinates()[2].flatten() * 8.0, persistent=False)
         self.register_buffer("in_sector", sector_of_cells(), persistent=False)
         self.cap = cap
 
     def forward(self, grid: torch.Tensor) -> torch.Tensor:
-        p = torch.sigmoid(self.net(grid[:, :2])).flatten(1)  # (N, 1024)
+        p = torch.sigmoid(self.net(grid[:, :self.in_channels])).flatten(1)  # (N, 1024)
         dist = self.gap + (self.cap - self.gap).clamp_min(0) * (1 - p)
         return sector_readout(dist, self.in_sector, self.cap)
 

@@ -165,12 +165,12 @@ class ApproachRenderer:
                 turns_left -= 1
             else:
                 v, omega = steer_beside(obs, target, x, y, yaw, offset, speed, cfg.max_omega)
-            self._record(frames, i * self.dt, x, y, yaw, v, omega, gaps, waypoint)
+            self.record(frames, i * self.dt, x, y, yaw, v, omega, gaps, waypoint)
             x, y = x + v * np.cos(yaw) * self.dt, y + v * np.sin(yaw) * self.dt
             yaw = float(yaw + omega * self.dt)
         return {k: np.stack(v) for k, v in frames.items()} if frames["state"] else {}
 
-    def _record(self, frames: dict[str, list], time: float, x: float, y: float, yaw: float, v: float,
+    def record(self, frames: dict[str, list], time: float, x: float, y: float, yaw: float, v: float,
                 omega: float, gaps: np.ndarray, waypoint: np.ndarray) -> None:
         roll, pitch = _ground_attitude(self.terrain, x, y, yaw)
         z = float(self.terrain.height(np.array([x]), np.array([y]))[0]) + BASE_HEIGHT

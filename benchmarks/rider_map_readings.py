@@ -85,7 +85,10 @@ def frames_of(nets, rec) -> list[dict]:
     head = nets.model.reward_heads(z, with_clearance=True).clearance
     head_sweeps = nets.model.sweep_clearance(z)
     local = nets.model.encoder.local
-    tu = torch.sigmoid(local.net(grid[:, :2]))[:, 0] if local is not None else torch.zeros_like(grid[:, 0])
+    if local is not None:
+        tu = torch.sigmoid(local.net(nets.model.encoder.grid_input(grid)[:, :local.in_channels]))[:, 0]
+    else:
+        tu = torch.zeros_like(grid[:, 0])
     rule = ((grid[:, 0] > TALL_CELL / cfg.elevation_scale) & (grid[:, 1] > 0)).float()
     label = torch.as_tensor(a["clearance"]).float()  # metres; the head reads fractions of the cap
     sweeps = torch.as_tensor(a["sweeps"]).float() / cfg.clearance_cap

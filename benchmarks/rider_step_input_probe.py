@@ -13,6 +13,7 @@ in any label (the labels know only obstacle bodies); a scorer that reads it as b
 transfer from urban obstacles. Measurement only.
 
 Run: .venv/bin/python benchmarks/rider_step_input_probe.py --rendered <run>_rendered.npz [--updates 3000]
+     [--inputs height,step,both]
 (about 10 min a grid input alone on one thread)
 """
 
@@ -55,6 +56,7 @@ def main() -> None:
     ap.add_argument("--rendered", required=True)
     ap.add_argument("--updates", type=int, default=3000)
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--inputs", default="height,step,both", help="comma-separated grid inputs to fit")
     args = ap.parse_args()
     torch.set_num_threads(1)
     torch.manual_seed(args.seed)
@@ -69,7 +71,7 @@ def main() -> None:
     rng = np.random.default_rng(args.seed)
     train_idx, test_idx = np.flatnonzero(~held), np.flatnonzero(held)
     front = [7, 0, 1]
-    for kind in ("height", "step", "both"):
+    for kind in args.inputs.split(","):
         scorer = LocalClearance(cap, in_channels=3 if kind == "both" else 2)
         opt = torch.optim.Adam(scorer.parameters(), lr=1e-3)
         for _ in range(args.updates):

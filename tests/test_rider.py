@@ -820,3 +820,25 @@ def test_a_fresh_full_run_takes_its_budgets_settings_and_a_resumed_run_its_check
     assert trainer.run_settings(config.BUDGETS["quick"], {}, resumed=False) == {}
     fresh = RiderConfig().with_settings(trainer.run_settings(full, {}, resumed=False))
     assert fresh.rendered_frames == 100_000
+
+
+def test_step_channel_reads_a_trench_lip_and_a_wall_foot_alike():
+    from rider_bench.methods.rider.encoder import TraversabilityEncoder, step_heights
+
+    flat = torch.zeros(1, 2, 32, 32)
+    flat[:, 1] = 1.0  # all known, all at ground level
+    wall, trench = flat.clone(), flat.clone()
+    wall[0, 0, 24:, :] = 0.8  # cells from row 24 on stand 0.8 above the ground
+    trench[0, 0, 24:, :] = -0.8  # ... or lie 0.8 below it
+    trench[0, 1, 26:, :] = 0.0  # and the trench floor beyond its lip is unseen
+    assert step_heights(flat).abs().max() == 0
+    for scene in (wall, trench):
+        steps = step_heights(scene)[0, 0]
+        assert steps[23, 10] == pytest.approx(0.8) and steps[24, 10] == pytest.approx(0.8)  # both sides
+        assert steps[20, 10] == 0  # two cells before the edge: flat
+    assert step_heights(trench)[0, 0, 28:].abs().max() == 0  # unknown cells carry no step
+    enc = TraversabilityEncoder(replace(SMALL, grid_steps=True, grid_local_clearance=True))
+    assert enc.grid_input(wall).shape == (1, 3, 32, 32) and enc.local.in_channels == 3
+    z, local = enc(torch.zeros(1, 4, 48, 64), wall, torch.zeros(1, 15), with_local=True)
+    assert z.mean.shape == (1, SMALL.latent_dim) and local.shape == (1, 8)
+    assert RiderConfig.from_dict({k: v for k, v in SMALL.to_dict().items() if k != "grid_steps"}).grid_steps is False

@@ -27,7 +27,7 @@ ADDED_FIELDS = {"grid_coordinates": False, "grid_sector_distances": False, "grid
                 "continuation_head_in_rehearsal": True, "actor_mirror_weight": 0.0,
                 "swept_contact_margin": 0.0, "ttc_band_balanced": False, "swept_map": "bearing",
                 "sweep_head": False, "rendered_frames": 0, "rendered_pretrain_updates": 0,
-                "rendered_batch": 64, "rendered_weight": 1.0}
+                "rendered_batch": 64, "rendered_weight": 1.0, "grid_steps": False}
 # Older still: before `dynamics_residual` D_v predicted z' itself.
 LEGACY_FIELDS = {"dynamics_residual": False, **ADDED_FIELDS}
 # Fields that fix the networks' shapes or what their outputs mean: a checkpoint keeps its own.
@@ -64,6 +64,10 @@ class RiderConfig:
     # see read 1 m or more too far in 10 % of frames (33 % without). A world-model update costs
     # about 2.6-3x as much (docs/rider.md, "Close range").
     grid_local_clearance: bool = True
+    # A step channel in the grid (encoder.step_heights): the urban model read the first marsh
+    # trench's lip as 3.1 m clear in heights, 1.8 m in steps (benchmarks/rider_step_input_probe.py;
+    # docs/rider.md, "the first marsh trench"). Off in the shipped checkpoint.
+    grid_steps: bool = False
     embed_dim: int = 192  # encoder's fused feature size before the Gaussian
     state_hidden: int = 64  # MLP width over RobotState.vector()
     depth_range: float = 10.0  # metres (the camera's range); depth is divided by this and clipped to [0, 1]

@@ -12,12 +12,16 @@ features get 8 such read-outs from a learned `LocalClearance`: 3x3 convolutions 
 cell as obstacle or not and the same geometric read-out turns the scores into 8 clearances,
 fitted to the clearance labels by their own loss (losses.world_model_losses). On a supervised
 proxy it read close obstacles on the eval map that the flattened features misread
-(docs/rider.md, "Close range").
+(docs/rider.md, "Close range"). With `cfg.grid_steps` the grid gets a step channel after the
+known-mask (`step_heights`: the rise within each cell's 3x3 window of known cells), which both
+the conv stack and LocalClearance read: a trench lip and a wall's foot are both a step, where in
+heights one is below the ground and the other above (docs/rider.md, "the first marsh trench").
 """
 
 from __future__ import annotations
 
 import torch
+import torch.nn.functional as F
 from torch import nn
 
 from rider_bench.planner import STATE_DIM
@@ -77,6 +81,17 @@ def grid_sector_distances(grid: torch.Tensor, gap: torch.Tensor, in_sector: torc
     return sector_readout(torch.where(obstacle, gap, torch.full_like(gap, cap)), in_sector, cap)
 
 
+def step_heights(grid: torch.Tensor) -> torch.Tensor:
+    """(N, 2+, 32, 32) grid (height, known-mask, ...) -> (N, 1, 32, 32): max - min of the known
+    heights in each known cell's 3x3 window, clipped to [0, 2] grid units; 0 where unknown. A
+    fixed reading of the robot's own map, like the heights themselves."""
+    height, known = grid[:, :1], grid[:, 1:2] > 0
+    far = torch.full_like(height, 1e3)
+    hi = F.max_pool2d(torch.where(known, height, -far), 3, 1, 1)
+    lo = -F.max_pool2d(torch.where(known, -height, -far), 3, 1, 1)
+    return torch.where(known, (hi - lo).clamp(0.0, 2.0), torch.zeros_like(height))
+
+
 class LocalClearance(nn.Module):
     """(N, 2+, 32, 32) grid -> (N, 8) clearance / cap per sector: per-cell obstacle scores p from
     stride-1 3x3 convolutions of the height and known channels, then per sector the min over its
@@ -86,7 +101,7 @@ class LocalClearance(nn.Module):
 
     def __init__(self, cap: float, width: int = 16, in_channels: int = 2) -> None:
         super().__init__()
-        self.in_channels = in_channels  # the grid's first channels it reads (height and known-mask)
+        self.in_channels = in_channels  # the grid's first channels it reads (height, known-mask[, steps])
         self.net = nn.Sequential(nn.Conv2d(in_channels, width, 3, padding=1), nn.ELU(),
                                  nn.Conv2d(width, width, 3, padding=1), nn.ELU(), nn.Conv2d(width, 1, 1))
         self.register_buffer("gap", footprint_coordinates()[2].flatten() * 8.0, persistent=False)
@@ -105,9 +120,12 @@ class TraversabilityEncoder(nn.Module):
         self.image_net = _conv_stack(4, cfg.image_channels)
         self.register_buffer("coordinates", footprint_coordinates() if cfg.grid_coordinates else None,
                              persistent=False)
-        self.grid_net = _conv_stack(5 if cfg.grid_coordinates else 2, cfg.elevation_channels)
+        self.steps = cfg.grid_steps
+        map_channels = 3 if cfg.grid_steps else 2
+        self.grid_net = _conv_stack(map_channels + 3 * int(cfg.grid_coordinates), cfg.elevation_channels)
         self.sector_distances = cfg.grid_sector_distances
-        self.local = LocalClearance(cfg.clearance_cap) if cfg.grid_local_clearance else None
+        self.local = LocalClearance(cfg.clearance_cap, in_channels=map_channels) if cfg.grid_local_clearance \
+            else None
         if cfg.grid_sector_distances:
             self.register_buffer("gap", footprint_coordinates()[2] * 8.0, persistent=False)
             self.register_buffer("in_sector", sector_of_cells(), persistent=False)
@@ -126,13 +144,21 @@ class TraversabilityEncoder(nn.Module):
         self.to_latent = GaussianLayer(cfg.embed_dim, cfg.latent_dim, cfg.min_std, cfg.max_std,
                                        init_std_logit=-3.0)
 
+    def grid_input(self, grid: torch.Tensor) -> torch.Tensor:
+        """encoder_inputs' (N, 2, 32, 32) grid -> what the grid branches read: height, known-mask,
+        [steps], [x, y, footprint distance]."""
+        if self.steps:
+            grid = torch.cat([grid[:, :2], step_heights(grid)], dim=1)
+        if self.coordinates is not None:
+            grid = torch.cat([grid, self.coordinates.expand(len(grid), -1, -1, -1)], dim=1)
+        return grid
+
     def forward(self, image: torch.Tensor, grid: torch.Tensor, state: torch.Tensor,
                 with_local: bool = False) -> Gaussian | tuple[Gaussian, torch.Tensor | None]:
         """image (N,4,48,64), grid (N,2,32,32), state (N,15) -> Gaussian over z (N,q); with
         `with_local`, also the LocalClearance read-outs (N, 8) it fused (None without one), for
         their own loss."""
-        if self.coordinates is not None:
-            grid = torch.cat([grid, self.coordinates.expand(len(grid), -1, -1, -1)], dim=1)
+        grid = self.grid_input(grid)
         parts = [self.image_net(image), self.grid_net(grid), self.state_net(state)]
         if self.sector_distances:
             parts.append(grid_sector_distances(grid, self.gap, self.in_sector, self.cap, self.tall))

@@ -837,8 +837,14 @@ def test_step_channel_reads_a_trench_lip_and_a_wall_foot_alike():
         assert steps[23, 10] == pytest.approx(0.8) and steps[24, 10] == pytest.approx(0.8)  # both sides
         assert steps[20, 10] == 0  # two cells before the edge: flat
     assert step_heights(trench)[0, 0, 28:].abs().max() == 0  # unknown cells carry no step
-    enc = TraversabilityEncoder(replace(SMALL, grid_steps=True, grid_local_clearance=True))
-    assert enc.grid_input(wall).shape == (1, 3, 32, 32) and enc.local.in_channels == 3
-    z, local = enc(torch.zeros(1, 4, 48, 64), wall, torch.zeros(1, 15), with_local=True)
-    assert z.mean.shape == (1, SMALL.latent_dim) and local.shape == (1, 8)
-    assert RiderConfig.from_dict({k: v for k, v in SMALL.to_dict().items() if k != "grid_steps"}).grid_steps is False
+    for mode, channels in (("beside", 3), ("instead", 2)):
+        enc = TraversabilityEncoder(replace(SMALL, grid_steps=mode, grid_local_clearance=True))
+        grid = enc.grid_input(trench)
+        assert grid.shape == (1, channels, 32, 32) and enc.local.in_channels == channels
+        assert torch.equal(grid[:, channels - 1 if mode == "beside" else 0], step_heights(trench)[:, 0])
+        z, local = enc(torch.zeros(1, 4, 48, 64), trench, torch.zeros(1, 15), with_local=True)
+        assert z.mean.shape == (1, SMALL.latent_dim) and local.shape == (1, 8)
+    saved_before = {k: v for k, v in SMALL.to_dict().items() if k != "grid_steps"}
+    assert RiderConfig.from_dict(saved_before).grid_steps == "off"  # a checkpoint without the field
+    with pytest.raises(ValueError, match="grid_steps"):
+        replace(SMALL, grid_steps="both")

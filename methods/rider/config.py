@@ -20,6 +20,7 @@ CHECKPOINT_FORMAT = 2  # bump when the saved layout or the network shapes change
 
 ACTOR_GRADIENTS = ("dynamics", "reinforce")
 SWEPT_MAPS = ("bearing", "points", "sweeps")
+GRID_STEPS = ("off", "beside", "instead")
 # Fields added after the shipped checkpoint was saved, with the value a checkpoint without them
 # is read with (the networks it was trained as); at that value they stay out of a trial's key.
 ADDED_FIELDS = {"grid_coordinates": False, "grid_sector_distances": False, "grid_local_clearance": False,
@@ -27,7 +28,7 @@ ADDED_FIELDS = {"grid_coordinates": False, "grid_sector_distances": False, "grid
                 "continuation_head_in_rehearsal": True, "actor_mirror_weight": 0.0,
                 "swept_contact_margin": 0.0, "ttc_band_balanced": False, "swept_map": "bearing",
                 "sweep_head": False, "rendered_frames": 0, "rendered_pretrain_updates": 0,
-                "rendered_batch": 64, "rendered_weight": 1.0, "grid_steps": False}
+                "rendered_batch": 64, "rendered_weight": 1.0, "grid_steps": "off"}
 # Older still: before `dynamics_residual` D_v predicted z' itself.
 LEGACY_FIELDS = {"dynamics_residual": False, **ADDED_FIELDS}
 # Fields that fix the networks' shapes or what their outputs mean: a checkpoint keeps its own.
@@ -66,8 +67,9 @@ class RiderConfig:
     grid_local_clearance: bool = True
     # A step channel in the grid (encoder.step_heights): the urban model read the first marsh
     # trench's lip as 3.1 m clear in heights, 1.8 m in steps (benchmarks/rider_step_input_probe.py;
-    # docs/rider.md, "the first marsh trench"). Off in the shipped checkpoint.
-    grid_steps: bool = False
+    # docs/rider.md, "the first marsh trench"). "beside": height, known, steps; "instead": steps,
+    # known (in the heights' place, so grid_sector_distances reads steps as heights).
+    grid_steps: str = "off"
     embed_dim: int = 192  # encoder's fused feature size before the Gaussian
     state_hidden: int = 64  # MLP width over RobotState.vector()
     depth_range: float = 10.0  # metres (the camera's range); depth is divided by this and clipped to [0, 1]
@@ -241,6 +243,8 @@ class RiderConfig:
                              f"got {self.actor_gradient!r}")
         if self.swept_map not in SWEPT_MAPS:
             raise ValueError(f"swept_map must be one of {', '.join(SWEPT_MAPS)}, got {self.swept_map!r}")
+        if self.grid_steps not in GRID_STEPS:
+            raise ValueError(f"grid_steps must be one of {', '.join(GRID_STEPS)}, got {self.grid_steps!r}")
         if self.swept_map == "sweeps" and not self.sweep_head:
             raise ValueError("swept_map \"sweeps\" reads the sweep head: set sweep_head too")
 

@@ -12,10 +12,11 @@ features get 8 such read-outs from a learned `LocalClearance`: 3x3 convolutions 
 cell as obstacle or not and the same geometric read-out turns the scores into 8 clearances,
 fitted to the clearance labels by their own loss (losses.world_model_losses). On a supervised
 proxy it read close obstacles on the eval map that the flattened features misread
-(docs/rider.md, "Close range"). With `cfg.grid_steps` the grid gets a step channel after the
-known-mask (`step_heights`: the rise within each cell's 3x3 window of known cells), which both
-the conv stack and LocalClearance read: a trench lip and a wall's foot are both a step, where in
-heights one is below the ground and the other above (docs/rider.md, "the first marsh trench").
+(docs/rider.md, "Close range"). `cfg.grid_steps` adds the steps of the map (`step_heights`: the
+rise within each cell's 3x3 window of known cells) as a channel after the known-mask ("beside")
+or puts them in the heights' place ("instead"); the conv stack and LocalClearance read them. A
+trench lip and a wall's foot are both a step, where in heights one lies below the ground and the
+other above (docs/rider.md, "the first marsh trench").
 """
 
 from __future__ import annotations
@@ -121,7 +122,7 @@ class TraversabilityEncoder(nn.Module):
         self.register_buffer("coordinates", footprint_coordinates() if cfg.grid_coordinates else None,
                              persistent=False)
         self.steps = cfg.grid_steps
-        map_channels = 3 if cfg.grid_steps else 2
+        map_channels = 3 if cfg.grid_steps == "beside" else 2
         self.grid_net = _conv_stack(map_channels + 3 * int(cfg.grid_coordinates), cfg.elevation_channels)
         self.sector_distances = cfg.grid_sector_distances
         self.local = LocalClearance(cfg.clearance_cap, in_channels=map_channels) if cfg.grid_local_clearance \
@@ -145,10 +146,12 @@ class TraversabilityEncoder(nn.Module):
                                        init_std_logit=-3.0)
 
     def grid_input(self, grid: torch.Tensor) -> torch.Tensor:
-        """encoder_inputs' (N, 2, 32, 32) grid -> what the grid branches read: height, known-mask,
-        [steps], [x, y, footprint distance]."""
-        if self.steps:
+        """encoder_inputs' (N, 2, 32, 32) grid -> what the grid branches read: height (or, with
+        grid_steps "instead", steps), known-mask, [steps ("beside")], [x, y, footprint distance]."""
+        if self.steps == "beside":
             grid = torch.cat([grid[:, :2], step_heights(grid)], dim=1)
+        elif self.steps == "instead":
+            grid = torch.cat([step_heights(grid), grid[:, 1:2]], dim=1)
         if self.coordinates is not None:
             grid = torch.cat([grid, self.coordinates.expand(len(grid), -1, -1, -1)], dim=1)
         return grid

@@ -86,7 +86,7 @@ def frames_of(nets, rec) -> list[dict]:
     head_sweeps = nets.model.sweep_clearance(z)
     local = nets.model.encoder.local
     if local is not None:
-        tu = torch.sigmoid(local.net(nets.model.encoder.grid_input(grid)[:, :local.in_channels]))[:, 0]
+        tu = local.cell_scores(nets.model.encoder.grid_input(grid))[:, 0]
     else:
         tu = torch.zeros_like(grid[:, 0])
     rule = ((grid[:, 0] > TALL_CELL / cfg.elevation_scale) & (grid[:, 1] > 0)).float()

@@ -4,9 +4,9 @@
 T_u's LocalClearance (encoder.py; 3x3 convs over the elevation grid -> per-cell obstacle score -> per-sector
 clearance) is fitted here alone, supervised, on urban rendered frames (a full run's
 `*_rendered.npz`, urban train section, wedge clearance labels), with three grid inputs:
-  height: [height * known, known]            (the shipped input)
-  step:   [step3 * known, known]             (max - min of the known heights in each 3x3 window)
-  both:   [height * known, step3 * known, known]
+  height: [height, known]                    (the shipped input; grid_steps "off")
+  step:   [steps, known]                     (encoder.step_heights; grid_steps "instead")
+  both:   [height, known, steps]             (grid_steps "beside")
 and then read on the straight approaches of rider_hazard_approach.py (the marsh eval route's first
 trench; an urban eval house wall): front-three clearance per input. The trench is not an obstacle
 in any label (the labels know only obstacle bodies); a scorer that reads it as blocked does so by
@@ -27,28 +27,15 @@ import torch.nn.functional as F
 from rider_hazard_approach import cast_approach
 
 from rider_bench.methods.rider.config import RiderConfig
-from rider_bench.methods.rider.encoder import LocalClearance
+from rider_bench.methods.rider.encoder import LocalClearance, map_channels
+from rider_bench.methods.rider.features import elevation_grid
 
-BIG = 1e3
-
-
-def step3(elev: torch.Tensor, known: torch.Tensor) -> torch.Tensor:
-    """(N,1,32,32) -> max - min of the known heights in each cell's 3x3 window (0 where unknown)."""
-    hi = F.max_pool2d(torch.where(known > 0, elev, torch.full_like(elev, -BIG)), 3, 1, 1)
-    lo = -F.max_pool2d(torch.where(known > 0, -elev, torch.full_like(elev, -BIG)), 3, 1, 1)
-    return torch.where(known > 0, hi - lo, torch.zeros_like(elev))
+# the probe's three grid inputs as the encoder's `grid_steps` modes (encoder.map_channels)
+MODES = {"height": "off", "step": "instead", "both": "beside"}
 
 
 def inputs(elevation: np.ndarray, known: np.ndarray, kind: str) -> torch.Tensor:
-    e = torch.nan_to_num(torch.as_tensor(elevation).float()[:, None]).clamp(-2, 2)
-    m = torch.as_tensor(known).float()[:, None]
-    e = e * m
-    if kind == "height":
-        return torch.cat([e, m], 1)
-    s = step3(e, m).clamp(0, 2)
-    if kind == "step":
-        return torch.cat([s, m], 1)
-    return torch.cat([e, s, m], 1)
+    return map_channels(elevation_grid(elevation, known, RiderConfig.elevation_scale), MODES[kind])
 
 
 def main() -> None:
@@ -72,7 +59,7 @@ def main() -> None:
     train_idx, test_idx = np.flatnonzero(~held), np.flatnonzero(held)
     front = [7, 0, 1]
     for kind in args.inputs.split(","):
-        scorer = LocalClearance(cap, in_channels=3 if kind == "both" else 2)
+        scorer = LocalClearance(cap, in_channels=3 if MODES[kind] == "beside" else 2)
         opt = torch.optim.Adam(scorer.parameters(), lr=1e-3)
         for _ in range(args.updates):
             idx = rng.choice(train_idx, 256)

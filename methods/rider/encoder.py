@@ -93,6 +93,16 @@ def step_heights(grid: torch.Tensor) -> torch.Tensor:
     return torch.where(known, (hi - lo).clamp(0.0, 2.0), torch.zeros_like(height))
 
 
+def map_channels(grid: torch.Tensor, steps: str) -> torch.Tensor:
+    """encoder_inputs' (N, 2, 32, 32) grid -> the map channels for `cfg.grid_steps`: "off" height,
+    known-mask; "beside" height, known-mask, steps; "instead" steps, known-mask."""
+    if steps == "beside":
+        return torch.cat([grid[:, :2], step_heights(grid)], dim=1)
+    if steps == "instead":
+        return torch.cat([step_heights(grid), grid[:, 1:2]], dim=1)
+    return grid
+
+
 class LocalClearance(nn.Module):
     """(N, 2+, 32, 32) grid -> (N, 8) clearance / cap per sector: per-cell obstacle scores p from
     stride-1 3x3 convolutions of the height and known channels, then per sector the min over its
@@ -109,8 +119,12 @@ class LocalClearance(nn.Module):
         self.register_buffer("in_sector", sector_of_cells(), persistent=False)
         self.cap = cap
 
+    def cell_scores(self, grid: torch.Tensor) -> torch.Tensor:
+        """(N, 1, 32, 32) per-cell obstacle scores in [0, 1]."""
+        return torch.sigmoid(self.net(grid[:, :self.in_channels]))
+
     def forward(self, grid: torch.Tensor) -> torch.Tensor:
-        p = torch.sigmoid(self.net(grid[:, :self.in_channels])).flatten(1)  # (N, 1024)
+        p = self.cell_scores(grid).flatten(1)  # (N, 1024)
         dist = self.gap + (self.cap - self.gap).clamp_min(0) * (1 - p)
         return sector_readout(dist, self.in_sector, self.cap)
 
@@ -148,10 +162,7 @@ class TraversabilityEncoder(nn.Module):
     def grid_input(self, grid: torch.Tensor) -> torch.Tensor:
         """encoder_inputs' (N, 2, 32, 32) grid -> what the grid branches read: height (or, with
         grid_steps "instead", steps), known-mask, [steps ("beside")], [x, y, footprint distance]."""
-        if self.steps == "beside":
-            grid = torch.cat([grid[:, :2], step_heights(grid)], dim=1)
-        elif self.steps == "instead":
-            grid = torch.cat([step_heights(grid), grid[:, 1:2]], dim=1)
+        grid = map_channels(grid, self.steps)
         if self.coordinates is not None:
             grid = torch.cat([grid, self.coordinates.expand(len(grid), -1, -1, -1)], dim=1)
         return grid

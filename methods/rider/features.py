@@ -44,6 +44,16 @@ def frame_arrays(obs: Observation) -> FrameArrays:
     )
 
 
+def elevation_grid(elevation: np.ndarray | torch.Tensor, known: np.ndarray | torch.Tensor,
+                   elevation_scale: float) -> torch.Tensor:
+    """Batched elevation maps and known-masks -> the encoder's (N, 2, 32, 32) grid: height (over
+    `elevation_scale`, clipped to [-2, 2], 0 where unknown) and known-mask, float32."""
+    elev = _tensor(elevation).reshape(-1, 1, *ELEVATION_SHAPE).to(torch.float32)
+    elev = torch.nan_to_num(elev / elevation_scale).clamp_(-2.0, 2.0)
+    mask = _tensor(known).reshape(-1, 1, *ELEVATION_SHAPE).to(torch.float32)
+    return torch.cat([elev * mask, mask], dim=1)
+
+
 def encoder_inputs(rgb: np.ndarray | torch.Tensor, depth: np.ndarray | torch.Tensor,
                    elevation: np.ndarray | torch.Tensor, known: np.ndarray | torch.Tensor,
                    state: np.ndarray | torch.Tensor, depth_range: float,
@@ -54,10 +64,7 @@ def encoder_inputs(rgb: np.ndarray | torch.Tensor, depth: np.ndarray | torch.Ten
     depth_t = _tensor(depth).reshape(-1, 1, *CAMERA_SHAPE).to(torch.float32)
     depth_t = (depth_t / depth_range).clamp_(0.0, 1.0)
     image = torch.cat([rgb_t, depth_t], dim=1)
-    elev = _tensor(elevation).reshape(-1, 1, *ELEVATION_SHAPE).to(torch.float32)
-    elev = torch.nan_to_num(elev / elevation_scale).clamp_(-2.0, 2.0)
-    mask = _tensor(known).reshape(-1, 1, *ELEVATION_SHAPE).to(torch.float32)
-    grid = torch.cat([elev * mask, mask], dim=1)
+    grid = elevation_grid(elevation, known, elevation_scale)
     state_t = _tensor(state).reshape(-1, STATE_DIM).to(torch.float32)
     state_t = torch.nan_to_num(state_t * torch.from_numpy(STATE_KEEP) / torch.from_numpy(STATE_SCALE))
     state_t = state_t.clamp_(-5.0, 5.0)

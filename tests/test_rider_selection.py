@@ -210,3 +210,55 @@ def test_a_held_rollout_reports_where_its_waypoint_ends():
     travelled = CFG.max_speed * CFG.horizon / CFG.model_hz  # straight at full speed for the horizon
     assert end["waypoint"][0].tolist() == pytest.approx([30.0 - travelled, 0.0], abs=1e-4)
     assert end["waypoint"][1].tolist() == pytest.approx([30.0, 0.0], abs=1e-4)
+
+
+def test_a_plan_through_a_waypoint_scores_above_standing_once_the_route_goes_on_past_it():
+    from rider_bench.methods.rider.rehearsal import route_ahead
+
+    model, actor = WallAhead(CFG), Actor(CFG)
+    commands = torch.tensor([[0.0, 0.0], [-1.0, 0.0]])  # 1.5 m/s straight, standing; whole horizon
+    holds = torch.tensor([CFG.horizon, CFG.horizon])
+    waypoint = torch.tensor([[1.2, 0.0]])  # where rider-select stood on the steps model
+    open_ground = torch.tensor([[100.0, 0, 0, 0]])
+    alone = score_plans(model, actor, zero_critic, open_ground, waypoint, commands, holds, CFG)
+    assert alone[1] > alone[0]  # the waypoint alone: passing it loses progress and alignment
+    ahead = route_ahead(waypoint, 10.0)
+    assert ahead[0].tolist() == pytest.approx([11.2, 0.0])
+    on = score_plans(model, actor, zero_critic, open_ground, waypoint, commands, holds, CFG,
+                     waypoint_after0=ahead)
+    assert on[0] > on[1] + 5  # the route goes on: driving through earns its progress
+    assert on[1] == pytest.approx(alone[1])  # a plan that never reaches the waypoint scores as before
+    # Passed as the harness passes it, by distance along the route, not only within 0.5 m of it:
+    # driving straight by a waypoint 0.8 m to the side counts as reaching it.
+    beside = torch.tensor([[1.2, 0.8]])
+    by = score_plans(model, actor, zero_critic, open_ground, beside, commands, holds, CFG,
+                     waypoint_after0=route_ahead(beside, 10.0))
+    assert by[0] > by[1] + 5
+
+
+class FullSpeedActor:
+    """Drives straight at full speed whatever it sees (tanh(3) ~ 0.995 of the range)."""
+
+    def rsample(self, z, goal, generator):
+        pre = torch.tensor([3.0, 0.0]).expand(*z.shape[:-1], 2)
+        return pre, torch.zeros(z.shape[:-1])
+
+
+def test_training_rehearsals_go_on_past_a_reached_waypoint_only_with_route_ahead():
+    from rider_bench.methods.rider.rehearsal import imagine
+    from rider_bench.rewards import FINAL_WEIGHTS
+
+    z0, waypoint = torch.tensor([[100.0, 0, 0, 0]]), torch.tensor([[1.2, 0.0]])
+    ends = replace(CFG, route_ahead_m=0.0)
+    goes_on = replace(CFG, route_ahead_m=10.0)
+    before = imagine(WallAhead(ends), FullSpeedActor(), z0, waypoint, FINAL_WEIGHTS, ends, None)
+    after = imagine(WallAhead(goes_on), FullSpeedActor(), z0, waypoint, FINAL_WEIGHTS, goes_on, None)
+    travelled = 0.995 * CFG.max_speed * CFG.horizon / CFG.model_hz  # about 6 m
+    assert before.goal[-1, 0, 0] == pytest.approx(-1.0)  # the lone waypoint ends up behind
+    assert after.goal[-1, 0, 0] == pytest.approx(1.0)  # the route's continuation is still ahead
+    distance_left = after.goal[-1, 0, 2] * CFG.goal_feature_range
+    assert distance_left == pytest.approx(11.2 - travelled, abs=0.05)
+    assert after.reward.sum() > before.reward.sum() + 10  # driving on past it is not punished
+    assert torch.equal(after.reward[0], before.reward[0])  # the same until the waypoint is reached
+    with pytest.raises(ValueError, match="route_ahead_m"):
+        replace(CFG, route_ahead_m=-1.0)

@@ -28,7 +28,8 @@ ADDED_FIELDS = {"grid_coordinates": False, "grid_sector_distances": False, "grid
                 "continuation_head_in_rehearsal": True, "actor_mirror_weight": 0.0,
                 "swept_contact_margin": 0.0, "ttc_band_balanced": False, "swept_map": "bearing",
                 "sweep_head": False, "rendered_frames": 0, "rendered_pretrain_updates": 0,
-                "rendered_batch": 64, "rendered_weight": 1.0, "grid_steps": "off"}
+                "rendered_batch": 64, "rendered_weight": 1.0, "grid_steps": "off",
+                "route_ahead_m": 0.0}
 # Older still: before `dynamics_residual` D_v predicted z' itself.
 LEGACY_FIELDS = {"dynamics_residual": False, **ADDED_FIELDS}
 # Fields that fix the networks' shapes or what their outputs mean: a checkpoint keeps its own.
@@ -220,6 +221,15 @@ class RiderConfig:
     # earned zero progress within 2 m of a waypoint the harness had not yet passed, and rider-select
     # stood still there (urban eval 15.9 m, 1.2 m before the waypoint at 17 m; docs/rider.md)
     waypoint_radius: float = RouteTracker.REACHED
+    # Metres the training rehearsals assume the route goes on past the goal waypoint, straight on
+    # the line from the rehearsal's start through it (rehearsal.route_ahead, pass_waypoint); 0: the
+    # route ends at the waypoint (every checkpoint before session 30). There, passing a waypoint
+    # loses progress, alignment and the critic's value, though the harness hands over the next
+    # waypoint: the actor learns to arrive and stop, and of the stuck endings of two validation
+    # stores 12 of 44 lay within 1 m of a waypoint, 9 of them just after passing it
+    # (docs/rider.md, "Measured: planning with the steps model"). rider-select uses 10 m at
+    # execution whatever this says (selection.ROUTE_AHEAD_M).
+    route_ahead_m: float = 0.0
     goal_feature_range: float = 20.0  # metres; waypoint distance is divided by this and clipped
     reverse_fraction: float = 0.0  # v ranges over [-fraction * max_speed, max_speed]; 0: forward only,
     # since the camera looks forward: at 0.25 the 60-min actor learned to reverse, driving blind
@@ -245,6 +255,8 @@ class RiderConfig:
             raise ValueError(f"swept_map must be one of {', '.join(SWEPT_MAPS)}, got {self.swept_map!r}")
         if self.grid_steps not in GRID_STEPS:
             raise ValueError(f"grid_steps must be one of {', '.join(GRID_STEPS)}, got {self.grid_steps!r}")
+        if self.route_ahead_m < 0:
+            raise ValueError(f"route_ahead_m must be >= 0 metres, got {self.route_ahead_m}")
         if self.swept_map == "sweeps" and not self.sweep_head:
             raise ValueError("swept_map \"sweeps\" reads the sweep head: set sweep_head too")
 

@@ -235,13 +235,18 @@ def imagine(model: ImaginationModel, actor: Actor, z0: torch.Tensor, waypoint0: 
     `differentiable` keeps the graph from the actor's reparameterised actions to every reward."""
     with torch.set_grad_enabled(differentiable):
         z, wp, swept = z0, waypoint0, start_map(model, z0, cfg)
+        after = route_ahead(waypoint0, cfg.route_ahead_m) if cfg.route_ahead_m > 0 else None
         zs, goals, pres, rewards, conts = [z], [goal_features(wp, cfg.goal_feature_range)], [], [], []
         entropies: list[torch.Tensor] = []
         terms: dict[str, list[torch.Tensor]] = {}
         for _ in range(cfg.horizon):
             pre, entropy = actor.rsample(z, goals[-1], generator)
+            if after is not None:
+                after = move_waypoint(after, model.displacement(z, torch.tanh(pre)))
             z_next, next_wp, reward, step_terms = imagined_step(model, z, wp, torch.tanh(pre), weights, cfg,
                                                                 generator, swept)
+            if after is not None:
+                next_wp = pass_waypoint(next_wp, after, cfg)
             for k, v in step_terms.items():
                 terms.setdefault(k, []).append(v)
             pres.append(pre)
@@ -262,7 +267,8 @@ def held_command_returns(model: ImaginationModel, actor: Actor, z0: torch.Tensor
                          cfg: RiderConfig, critic: Critic | None = None,
                          continuation_discount: bool = True,
                          breakdown: dict[str, torch.Tensor] | None = None,
-                         end: dict[str, torch.Tensor] | None = None) -> torch.Tensor:
+                         end: dict[str, torch.Tensor] | None = None,
+                         waypoint_after0: torch.Tensor | None = None) -> torch.Tensor:
     """Imagined H-step return from each start z0 (N, q), waypoint0 (N, 2): commands[i] (normalised,
     (N, 2)) held for holds[i] model steps, then the actor's mean. Return = sum_t gamma^t alive_t r_t,
     plus gamma^H alive_H V(z_H, g_H) with a critic; alive_t is the product of the continuation so
@@ -270,9 +276,11 @@ def held_command_returns(model: ImaginationModel, actor: Actor, z0: torch.Tensor
     `continuation_discount`. -> (N,). Used to plan at execution and by the diagnostics.
     `breakdown`, a dict, receives the same discounted sum split by term (N,) each: "goal",
     "align", "obstacle" (eq. (2)'s weighted terms), "failure" (the penalty) and "critic". `end`, a
-    dict, receives "waypoint" (N, 2): the goal waypoint in the robot frame where each rollout ends."""
+    dict, receives "waypoint" (N, 2): the goal waypoint in the robot frame where each rollout ends.
+    `waypoint_after0` (N, 2), when given, is the waypoint the route continues to: it takes the
+    goal's place once the imagined robot comes within the switching radius (`pass_waypoint`)."""
     return held_command_rollout(model, actor, z0, waypoint0, commands, holds, weights, cfg, critic,
-                                continuation_discount, breakdown, end)[0]
+                                continuation_discount, breakdown, end, waypoint_after0)[0]
 
 
 @torch.no_grad()
@@ -281,19 +289,25 @@ def held_command_rollout(model: ImaginationModel, actor: Actor, z0: torch.Tensor
                          cfg: RiderConfig, critic: Critic | None = None,
                          continuation_discount: bool = True,
                          breakdown: dict[str, torch.Tensor] | None = None,
-                         end: dict[str, torch.Tensor] | None = None
+                         end: dict[str, torch.Tensor] | None = None,
+                         waypoint_after0: torch.Tensor | None = None
                          ) -> tuple[torch.Tensor, torch.Tensor]:
     """`held_command_returns`, and alive_H (N,): the product of every step's survival over the
     horizon, the rehearsal's chance that the plan meets no predicted failure (all ones without
     `continuation_discount`). An arc danger that looks past the step counts one obstacle on several
     steps, so 1 - alive_H reads risk high rather than low."""
     z, wp, swept = z0, waypoint0, start_map(model, z0, cfg)
+    after = waypoint_after0
     total, alive = torch.zeros(len(z0)), torch.ones(len(z0))
     for t in range(cfg.horizon):
         goal = goal_features(wp, cfg.goal_feature_range)
         held = (holds > t)[:, None]
         action = commands if bool(held.all()) else torch.where(held, commands, actor.mode(z, goal))
+        if after is not None:
+            after = move_waypoint(after, model.displacement(z, action))
         z_next, next_wp, reward, terms = imagined_step(model, z, wp, action, weights, cfg, None, swept)
+        if after is not None:
+            next_wp = pass_waypoint(next_wp, after, cfg)
         total += alive * cfg.gamma ** t * reward
         if breakdown is not None:
             for name, part in weighted_parts(terms, weights, cfg).items():
@@ -309,6 +323,27 @@ def held_command_rollout(model: ImaginationModel, actor: Actor, z0: torch.Tensor
     if end is not None:
         end["waypoint"] = wp
     return total, alive
+
+
+def route_ahead(waypoint: torch.Tensor, metres: float) -> torch.Tensor:
+    """(N, 2) the point `metres` beyond each waypoint (N, 2), on the line from the robot through
+    it: where a rehearsal assumes the route goes on (`pass_waypoint`), since a planner sees only
+    the next waypoint."""
+    return waypoint + metres * waypoint / waypoint.norm(dim=-1, keepdim=True).clamp_min(1e-6)
+
+
+def pass_waypoint(waypoint: torch.Tensor, after: torch.Tensor, cfg: RiderConfig) -> torch.Tensor:
+    """The imagined goal (N, 2), robot frame, once the route's next waypoint `after` (N, 2) is
+    known. The harness passes a waypoint when the robot's arc length along the route comes within
+    the switching radius of it (`RouteTracker`); here the route is the line from `waypoint` to
+    `after`, so the waypoint is passed where its distance ahead along that line is within
+    `cfg.waypoint_radius`, and `after` takes its place. Without it every plan through a waypoint
+    loses progress and alignment once past it, and rider-select stood 1.1-1.3 m short of
+    waypoints (docs/rider.md, "Measured: planning with the steps model")."""
+    along = after - waypoint
+    ahead = (waypoint * along).sum(-1, keepdim=True) / along.norm(dim=-1, keepdim=True).clamp_min(1e-6)
+    reached = ahead <= cfg.waypoint_radius
+    return torch.where(reached, after, waypoint)
 
 
 def lambda_returns(reward: torch.Tensor, value: torch.Tensor, continuation: torch.Tensor, gamma: float,

@@ -20,7 +20,7 @@ from rider_bench.rewards import FINAL_WEIGHTS
 from .behavior import Actor, Critic
 from .config import RiderConfig
 from .planner import RiderPlanner
-from .rehearsal import held_command_rollout
+from .rehearsal import held_command_rollout, route_ahead
 from .world_model import WorldModel
 
 # Normalised (v, omega) of the candidate commands: v = -1 stands still, 1 is full speed.
@@ -32,6 +32,13 @@ TURNS = (-1.0, -0.5, -0.2, 0.0, 0.2, 0.5, 1.0)
 # back in through the plans' tails);
 # with whole-horizon holds only, 36.8-84.8 m in 4 trials.
 HOLDS = (15,)
+# Metres past the waypoint that a plan's rehearsal assumes the route goes on, straight along the
+# line from the robot through it (the planner sees only the next waypoint). 10 m is the waypoint
+# spacing of the training routes (routes.py), where the critic learned its values. Without it, a
+# plan that passes the waypoint loses progress, alignment and the critic's value, and every trial of
+# the steps model stood 1.1-1.3 m before a waypoint (docs/rider.md, "Measured: planning with the
+# steps model").
+ROUTE_AHEAD_M = 10.0
 
 
 def candidate_plans() -> tuple[torch.Tensor, torch.Tensor]:
@@ -45,21 +52,26 @@ def candidate_plans() -> tuple[torch.Tensor, torch.Tensor]:
 
 def score_plans(model: WorldModel, actor: Actor, critic: Critic, z0: torch.Tensor,
                 waypoint0: torch.Tensor, commands: torch.Tensor, holds: torch.Tensor, cfg: RiderConfig,
-                weights: tuple[float, float, float] = FINAL_WEIGHTS) -> torch.Tensor:
+                weights: tuple[float, float, float] = FINAL_WEIGHTS,
+                waypoint_after0: torch.Tensor | None = None) -> torch.Tensor:
     """Imagined return of each plan from one encoded frame z0 (1, q), waypoint (1, 2): plan k
     holds commands[k] for holds[k] model steps, then follows the actor's mean, and the critic
-    values where it ends (`rehearse_plans`' returns) -> (K,)."""
-    return rehearse_plans(model, actor, critic, z0, waypoint0, commands, holds, cfg, weights)[0]
+    values where it ends (`rehearse_plans`' returns) -> (K,). `waypoint_after0` (1, 2): where the
+    route goes on once the waypoint is reached (`rehearsal.pass_waypoint`)."""
+    return rehearse_plans(model, actor, critic, z0, waypoint0, commands, holds, cfg, weights,
+                          waypoint_after0)[0]
 
 
 def rehearse_plans(model: WorldModel, actor: Actor, critic: Critic, z0: torch.Tensor,
                    waypoint0: torch.Tensor, commands: torch.Tensor, holds: torch.Tensor, cfg: RiderConfig,
-                   weights: tuple[float, float, float] = FINAL_WEIGHTS) -> tuple[torch.Tensor, torch.Tensor]:
+                   weights: tuple[float, float, float] = FINAL_WEIGHTS,
+                   waypoint_after0: torch.Tensor | None = None) -> tuple[torch.Tensor, torch.Tensor]:
     """`score_plans`, and each plan's chance of no predicted failure over the horizon (K,)
     (`rehearsal.held_command_rollout`)."""
     n = len(commands)
+    after = None if waypoint_after0 is None else waypoint_after0.expand(n, -1)
     return held_command_rollout(model, actor, z0.expand(n, -1), waypoint0.expand(n, -1), commands, holds,
-                                weights, cfg, critic=critic)
+                                weights, cfg, critic=critic, waypoint_after0=after)
 
 
 class RiderSelectPlanner(RiderPlanner):
@@ -77,7 +89,8 @@ class RiderSelectPlanner(RiderPlanner):
 
     def config(self) -> dict:
         # The candidate set is part of what a trial measured: it goes into the trial's key.
-        return {**super().config(), "selection": {"speeds": SPEEDS, "turns": TURNS, "holds": HOLDS}}
+        return {**super().config(), "selection": {"speeds": SPEEDS, "turns": TURNS, "holds": HOLDS,
+                                                   "route_ahead_m": ROUTE_AHEAD_M}}
 
     def reset(self, task, seed: int) -> None:
         super().reset(task, seed)
@@ -95,7 +108,8 @@ class RiderSelectPlanner(RiderPlanner):
         """-> (command (1, 2), model steps it is held) of the best-scored plan; hold 0 (the actor's
         own) hands back to the actor."""
         scores = score_plans(self.nets.model, self.nets.actor, self.nets.critic, self._z,
-                             self._waypoint, self._commands, self._holds, self.cfg)
+                             self._waypoint, self._commands, self._holds, self.cfg,
+                             waypoint_after0=route_ahead(self._waypoint, ROUTE_AHEAD_M))
         self.last_scores = scores
         best = int(torch.argmax(scores))
         return self._commands[best][None], int(self._holds[best])

@@ -23,7 +23,8 @@ import torch
 
 from rider_bench.planner import Observation
 
-from .selection import RiderSelectPlanner, rehearse_plans
+from .rehearsal import route_ahead
+from .selection import ROUTE_AHEAD_M, RiderSelectPlanner, rehearse_plans
 
 # The shield acts when its rehearsal gives the actor's own plan a chance of failure above this
 # within the horizon (2 s). 0.5, the issue's threshold for a foreseen collision: fixed before
@@ -62,7 +63,8 @@ class RiderShieldPlanner(RiderSelectPlanner):
         """-> (the imagined return of every plan (K,), plan 0 the actor's own; P(failure) of the
         actor's plan within the horizon)."""
         scores, alive = rehearse_plans(self.nets.model, self.nets.actor, self.nets.critic, self._z,
-                                       self._waypoint, self._commands, self._holds, self.cfg)
+                                       self._waypoint, self._commands, self._holds, self.cfg,
+                                       waypoint_after0=route_ahead(self._waypoint, ROUTE_AHEAD_M))
         return scores, 1.0 - float(alive[0])
 
     def _plan_due(self, obs: Observation | None) -> bool:

@@ -103,6 +103,7 @@ def test_the_candidate_set_is_part_of_the_trial_key():
 
     select = RiderSelectPlanner().config()
     assert select["selection"]["holds"] == list(HOLDS) or select["selection"]["holds"] == HOLDS
+    assert select["selection"]["route_ahead_m"] == 10.0  # how its plans pass a waypoint is keyed too
     assert {k: v for k, v in select.items() if k != "selection"} == RiderPlanner().config()
 
 
@@ -262,3 +263,22 @@ def test_training_rehearsals_go_on_past_a_reached_waypoint_only_with_route_ahead
     assert torch.equal(after.reward[0], before.reward[0])  # the same until the waypoint is reached
     with pytest.raises(ValueError, match="route_ahead_m"):
         replace(CFG, route_ahead_m=-1.0)
+
+
+def test_rider_select_scores_its_plans_with_the_route_going_on_past_the_waypoint(monkeypatch):
+    from rider_bench.methods.rider import selection
+    from rider_bench.methods.rider.rehearsal import route_ahead
+
+    seen = {}
+
+    def spy(*args, **kwargs):
+        seen.update(waypoint=args[4], after=kwargs.get("waypoint_after0"))
+        return torch.zeros(len(args[5]))
+
+    monkeypatch.setattr(selection, "score_plans", spy)
+    planner = selection.RiderSelectPlanner()
+    planner._z, planner._waypoint = torch.zeros(1, planner.cfg.latent_dim), torch.tensor([[3.0, 4.0]])
+    planner._choose_plan()
+    assert seen["after"] is not None
+    assert torch.allclose(seen["after"], route_ahead(seen["waypoint"], selection.ROUTE_AHEAD_M))
+    assert torch.allclose(seen["after"], torch.tensor([[9.0, 12.0]]))  # 10 m further on, same bearing

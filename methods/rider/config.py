@@ -227,8 +227,8 @@ class RiderConfig:
     # loses progress, alignment and the critic's value, though the harness hands over the next
     # waypoint: the actor learns to arrive and stop, and of the stuck endings of two validation
     # stores 12 of 44 lay within 1 m of a waypoint, 9 of them just after passing it
-    # (docs/rider.md, "Measured: planning with the steps model"). rider-select uses 10 m at
-    # execution whatever this says (selection.ROUTE_AHEAD_M).
+    # (docs/rider.md, "Measured: planning with the steps model"). rider-select and rider-shield
+    # use 10 m at execution whatever this says (selection.ROUTE_AHEAD_M).
     route_ahead_m: float = 0.0
     goal_feature_range: float = 20.0  # metres; waypoint distance is divided by this and clipped
     reverse_fraction: float = 0.0  # v ranges over [-fraction * max_speed, max_speed]; 0: forward only,

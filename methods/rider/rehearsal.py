@@ -278,7 +278,8 @@ def held_command_returns(model: ImaginationModel, actor: Actor, z0: torch.Tensor
     "align", "obstacle" (eq. (2)'s weighted terms), "failure" (the penalty) and "critic". `end`, a
     dict, receives "waypoint" (N, 2): the goal waypoint in the robot frame where each rollout ends.
     `waypoint_after0` (N, 2), when given, is the waypoint the route continues to: it takes the
-    goal's place once the imagined robot comes within the switching radius (`pass_waypoint`)."""
+    goal's place once the imagined robot has come within the switching radius of the goal,
+    measured along the route as the harness measures it (`pass_waypoint`)."""
     return held_command_rollout(model, actor, z0, waypoint0, commands, holds, weights, cfg, critic,
                                 continuation_discount, breakdown, end, waypoint_after0)[0]
 

@@ -69,7 +69,7 @@ def first_turn_gradient(nets, z, waypoint, straight: bool) -> None:
     zt, wp = z, waypoint
     for t in range(cfg.horizon):
         action = first if t == 0 else nets.actor.mode(zt, goal_features(wp, cfg.goal_feature_range))
-        zt, wp, _, terms = imagined_step(nets.model, zt, wp, action, FINAL_WEIGHTS, cfg, None)
+        zt, wp, _, _, terms = imagined_step(nets.model, zt, wp, action, FINAL_WEIGHTS, cfg, None)
         for k, v in weighted_parts(terms, FINAL_WEIGHTS, cfg).items():
             parts[k] = parts.get(k, 0.0) + cfg.gamma ** t * v
     parts["critic"] = cfg.gamma ** cfg.horizon * nets.critic(zt, goal_features(wp, cfg.goal_feature_range))

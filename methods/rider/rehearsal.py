@@ -191,13 +191,16 @@ def start_map(model: ImaginationModel, z0: torch.Tensor, cfg: RiderConfig) -> Sw
 def imagined_step(model: ImaginationModel, z: torch.Tensor, waypoint: torch.Tensor, action: torch.Tensor,
                   weights: tuple[float, float, float], cfg: RiderConfig,
                   generator: torch.Generator | None,
-                  swept: SweptClearance | None = None) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor,
-                                                                dict]:
-    """One rehearsal step from (z, waypoint) under `action` -> (z', waypoint', reward, terms):
-    what `imagine` and `held_command_returns` both advance by. `swept`, the rehearsal's start map
-    (`start_map`), is advanced too, and its contact joins the arc danger."""
+                  swept: SweptClearance | None = None, after: torch.Tensor | None = None
+                  ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor | None, torch.Tensor, dict]:
+    """One rehearsal step from (z, waypoint) under `action` -> (z', waypoint', after', reward,
+    terms): what `imagine` and `held_command_returns` both advance by. `swept`, the rehearsal's
+    start map (`start_map`), is advanced too, and its contact joins the arc danger. `after`, the
+    route's continuation past the waypoint (`route_ahead`), is moved by the same displacement and
+    takes the waypoint's place once it is passed (`pass_waypoint`); None stays None."""
     displacement = model.displacement(z, action)
     next_wp = move_waypoint(waypoint, displacement)
+    next_after = None if after is None else move_waypoint(after, displacement)
     z_next = model.step(z, action, generator)
     # only the clearance margin reads the clearance head (a third of the heads' cost)
     next_heads = model.reward_heads(z_next, with_clearance=cfg.clearance_contact_margin > 0)
@@ -206,7 +209,9 @@ def imagined_step(model: ImaginationModel, z: torch.Tensor, waypoint: torch.Tens
         contact = swept.advance(displacement)
         danger = contact if danger is None else 1.0 - (1.0 - danger) * (1.0 - contact)
     reward, terms = step_reward(waypoint, next_wp, next_heads, weights, cfg, danger)
-    return z_next, next_wp, reward, terms
+    if next_after is not None:
+        next_wp = pass_waypoint(next_wp, next_after, cfg)
+    return z_next, next_wp, next_after, reward, terms
 
 
 def weighted_parts(terms: dict[str, torch.Tensor], weights: tuple[float, float, float],
@@ -241,12 +246,8 @@ def imagine(model: ImaginationModel, actor: Actor, z0: torch.Tensor, waypoint0: 
         terms: dict[str, list[torch.Tensor]] = {}
         for _ in range(cfg.horizon):
             pre, entropy = actor.rsample(z, goals[-1], generator)
-            if after is not None:
-                after = move_waypoint(after, model.displacement(z, torch.tanh(pre)))
-            z_next, next_wp, reward, step_terms = imagined_step(model, z, wp, torch.tanh(pre), weights, cfg,
-                                                                generator, swept)
-            if after is not None:
-                next_wp = pass_waypoint(next_wp, after, cfg)
+            z_next, next_wp, after, reward, step_terms = imagined_step(model, z, wp, torch.tanh(pre), weights,
+                                                                       cfg, generator, swept, after)
             for k, v in step_terms.items():
                 terms.setdefault(k, []).append(v)
             pres.append(pre)
@@ -304,11 +305,8 @@ def held_command_rollout(model: ImaginationModel, actor: Actor, z0: torch.Tensor
         goal = goal_features(wp, cfg.goal_feature_range)
         held = (holds > t)[:, None]
         action = commands if bool(held.all()) else torch.where(held, commands, actor.mode(z, goal))
-        if after is not None:
-            after = move_waypoint(after, model.displacement(z, action))
-        z_next, next_wp, reward, terms = imagined_step(model, z, wp, action, weights, cfg, None, swept)
-        if after is not None:
-            next_wp = pass_waypoint(next_wp, after, cfg)
+        z_next, next_wp, after, reward, terms = imagined_step(model, z, wp, action, weights, cfg, None, swept,
+                                                              after)
         total += alive * cfg.gamma ** t * reward
         if breakdown is not None:
             for name, part in weighted_parts(terms, weights, cfg).items():

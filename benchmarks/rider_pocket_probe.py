@@ -6,7 +6,9 @@ The sensors are cast at the trial's stored path points (every 0.5 s; yaw from su
 kinematic at 0.3 m/s), so it reads the place, not a replay. The goal is the route waypoint the
 harness had then (`RouteTracker` along the path). Per frame it prints the footprint's true gap to
 the nearest obstacle, the waypoint in the robot frame, the actor's mean (normalised v, omega) and
-the return, with the critic, of standing, creeping at 0.3 m/s, 1 m/s straight, turning in place
+the model's front clearance read (the nearest of the three front sectors, from its clearance head)
+beside the label the simulator gives, its P(contact within the failure horizon), and the return,
+with the critic, of standing, creeping at 0.3 m/s, 1 m/s straight, turning in place
 left and right, and a 0.5 m/s arc either way.
 
 Run: .venv/bin/python benchmarks/rider_pocket_probe.py --db STORE --world marsh --trial 0
@@ -24,7 +26,9 @@ import torch
 
 from rider_bench.methods.rider.behavior import normalise_action
 from rider_bench.methods.rider.checkpoint import load_checkpoint
+from rider_bench.methods.rider.diagnostics import failure_probability
 from rider_bench.methods.rider.features import encoder_inputs, goal_features
+from rider_bench.methods.rider.heads import FRONT_SECTORS
 from rider_bench.methods.rider.rehearsal import held_command_returns
 from rider_bench.methods.rider.rendered import RENDERED_KEYS, ApproachRenderer
 from rider_bench.rewards import FINAL_WEIGHTS
@@ -87,6 +91,8 @@ def main() -> None:
     with torch.no_grad():
         z = model.encoder(image, grid, state).mean
         actor = nets.actor.mode(z, goal_features(waypoint, cfg.goal_feature_range))
+        front_read = (model.state_heads(z).clearance[:, FRONT_SECTORS] * cfg.clearance_cap).min(1).values
+        p_fail = failure_probability(model, z, cfg)
         returns = {}
         for name, (v, w) in commands.items():
             a = normalise_action(v, w, cfg.max_speed, cfg.max_omega, cfg.reverse_fraction)[None].expand(n, 2)
@@ -95,11 +101,14 @@ def main() -> None:
                                                  critic=nets.critic)
     print(f"{args.planner} trial {args.trial} on {args.world} ({section}, variant {args.variant}), "
           f"ended at ({path[-1][0]:.1f}, {path[-1][1]:.1f}); checkpoint {args.checkpoint}")
-    print("x y yaw_deg gap_m | waypoint (robot frame) | actor (v, w normalised) | returns: "
+    front_true = np.minimum(f["clearance"][:, FRONT_SECTORS], cfg.clearance_cap).min(1)
+    print("x y yaw_deg gap_m | front clearance true read | P(fail) | waypoint (robot frame) | "
+          "actor (v, w normalised) | returns: "
           + " ".join(f"{k:>8}" for k in commands))
     for k, (x, y, yaw_deg, gap) in enumerate(rows):
         best = max(commands, key=lambda c: float(returns[c][k]))
-        print(f"{x:.1f} {y:.1f} {yaw_deg:+4.0f} {gap:5.2f} | {waypoint[k, 0]:+5.1f} {waypoint[k, 1]:+5.1f} | "
+        print(f"{x:.1f} {y:.1f} {yaw_deg:+4.0f} {gap:5.2f} | {front_true[k]:4.1f} {front_read[k]:4.1f} | "
+              f"{p_fail[k]:.2f} | {waypoint[k, 0]:+5.1f} {waypoint[k, 1]:+5.1f} | "
               f"{actor[k, 0]:+.2f} {actor[k, 1]:+.2f} | "
               + " ".join(f"{returns[c][k]:8.1f}" for c in commands) + f"  best {best}")
 

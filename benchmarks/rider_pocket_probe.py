@@ -26,9 +26,12 @@ import torch
 
 from rider_bench.methods.rider.behavior import normalise_action
 from rider_bench.methods.rider.checkpoint import load_checkpoint
-from rider_bench.methods.rider.diagnostics import failure_probability
+from rider_bench.methods.rider.diagnostics import (
+    failure_probability,
+    front_clearance_head,
+    front_clearance_label,
+)
 from rider_bench.methods.rider.features import encoder_inputs, goal_features
-from rider_bench.methods.rider.heads import FRONT_SECTORS
 from rider_bench.methods.rider.rehearsal import held_command_returns
 from rider_bench.methods.rider.rendered import RENDERED_KEYS, ApproachRenderer
 from rider_bench.rewards import FINAL_WEIGHTS
@@ -91,7 +94,7 @@ def main() -> None:
     with torch.no_grad():
         z = model.encoder(image, grid, state).mean
         actor = nets.actor.mode(z, goal_features(waypoint, cfg.goal_feature_range))
-        front_read = (model.state_heads(z).clearance[:, FRONT_SECTORS] * cfg.clearance_cap).min(1).values
+        front_read = front_clearance_head(model, z, cfg.clearance_cap)
         p_fail = failure_probability(model, z, cfg)
         returns = {}
         for name, (v, w) in commands.items():
@@ -101,7 +104,7 @@ def main() -> None:
                                                  critic=nets.critic)
     print(f"{args.planner} trial {args.trial} on {args.world} ({section}, variant {args.variant}), "
           f"ended at ({path[-1][0]:.1f}, {path[-1][1]:.1f}); checkpoint {args.checkpoint}")
-    front_true = np.minimum(f["clearance"][:, FRONT_SECTORS], cfg.clearance_cap).min(1)
+    front_true = front_clearance_label(f["clearance"], cfg.clearance_cap)
     print("x y yaw_deg gap_m | front clearance true read | P(fail) | waypoint (robot frame) | "
           "actor (v, w normalised) | returns: "
           + " ".join(f"{k:>8}" for k in commands))

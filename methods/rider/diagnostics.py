@@ -133,14 +133,24 @@ def nearest_depth_above_horizon(depth: np.ndarray) -> np.ndarray:
     return depth[:, :_rows_above_horizon()].reshape(len(depth), -1).min(1)
 
 
+def front_clearance_label(clearance: np.ndarray, cap: float) -> np.ndarray:
+    """(N, 8) sector clearance labels (m) -> (N,) the nearest of the three front sectors, capped."""
+    return np.minimum(clearance[:, FRONT_SECTORS], cap).min(1)
+
+
+@torch.no_grad()
+def front_clearance_head(model, z: torch.Tensor, cap: float) -> np.ndarray:
+    """(N, q) latents -> (N,) the clearance head's front clearance (m), as `front_clearance_label`."""
+    return (model.state_heads(z).clearance[:, FRONT_SECTORS] * cap).min(1).values.numpy()
+
+
 @torch.no_grad()
 def front_clearance_read(nets: RiderNetworks, rec: EpisodeRecord) -> tuple[np.ndarray, np.ndarray]:
     """(true, read) front clearance (m, the nearest of the three front sectors) of every frame of
     a recorded episode: the label, and the clearance head on the episode's posterior latents."""
     cap = nets.cfg.clearance_cap
-    z = episode_latents(nets, rec)
-    read = (nets.model.state_heads(z).clearance[:, FRONT_SECTORS] * cap).min(1).values.numpy()
-    return np.minimum(rec.arrays["clearance"][:, FRONT_SECTORS], cap).min(1), read
+    read = front_clearance_head(nets.model, episode_latents(nets, rec), cap)
+    return front_clearance_label(rec.arrays["clearance"], cap), read
 
 
 def eval_episodes(world, cfg: RiderConfig, episodes: int, crashes: int, max_frames: int,

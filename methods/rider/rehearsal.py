@@ -200,7 +200,6 @@ def imagined_step(model: ImaginationModel, z: torch.Tensor, waypoint: torch.Tens
     takes the waypoint's place once it is passed (`pass_waypoint`); None stays None."""
     displacement = model.displacement(z, action)
     next_wp = move_waypoint(waypoint, displacement)
-    next_after = None if after is None else move_waypoint(after, displacement)
     z_next = model.step(z, action, generator)
     # only the clearance margin reads the clearance head (a third of the heads' cost)
     next_heads = model.reward_heads(z_next, with_clearance=cfg.clearance_contact_margin > 0)
@@ -209,9 +208,10 @@ def imagined_step(model: ImaginationModel, z: torch.Tensor, waypoint: torch.Tens
         contact = swept.advance(displacement)
         danger = contact if danger is None else 1.0 - (1.0 - danger) * (1.0 - contact)
     reward, terms = step_reward(waypoint, next_wp, next_heads, weights, cfg, danger)
-    if next_after is not None:
-        next_wp = pass_waypoint(next_wp, next_after, cfg)
-    return z_next, next_wp, next_after, reward, terms
+    if after is not None:
+        after = move_waypoint(after, displacement)
+        next_wp = pass_waypoint(next_wp, after, cfg)
+    return z_next, next_wp, after, reward, terms
 
 
 def weighted_parts(terms: dict[str, torch.Tensor], weights: tuple[float, float, float],

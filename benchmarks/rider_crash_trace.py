@@ -23,9 +23,13 @@ import argparse
 import torch
 
 from rider_bench.methods.rider.behavior import scale_action
-from rider_bench.methods.rider.diagnostics import command_returns, episode_latents
+from rider_bench.methods.rider.diagnostics import (
+    command_returns,
+    episode_latents,
+    front_clearance_head,
+    front_clearance_label,
+)
 from rider_bench.methods.rider.ensemble import RiderEnsemblePlanner, member_returns
-from rider_bench.methods.rider.heads import FRONT_SECTORS
 from rider_bench.methods.rider.stop_diagnosis import drive
 from rider_bench.rewards import FINAL_WEIGHTS
 
@@ -51,8 +55,8 @@ def main() -> None:
     with torch.no_grad():
         ttc = nets.model.time_to_collision(z, action) * cfg.ttc_cap
         heads = nets.model.state_heads(z)
-    front_pred = heads.clearance[:, FRONT_SECTORS].amin(-1) * cfg.clearance_cap
-    front_true = torch.as_tensor(rec.arrays["clearance"])[:, FRONT_SECTORS].amin(-1)
+    front_pred = front_clearance_head(nets.model, z, cfg.clearance_cap)
+    front_true = front_clearance_label(rec.arrays["clearance"])
     for t in range(max(0, rec.length - args.frames), rec.length):
         v, w = scale_action(action[t], cfg.max_speed, cfg.max_omega, cfg.reverse_fraction).tolist()
         print(f"t-{rec.length - 1 - t:<2d} speed {rec.arrays['speed'][t]:.2f} m/s, command {v:.2f} m/s "

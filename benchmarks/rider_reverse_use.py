@@ -24,7 +24,7 @@ import torch
 from rider_bench.methods.rider.behavior import scale_action
 from rider_bench.methods.rider.checkpoint import load_checkpoint
 from rider_bench.methods.rider.collection import saved_episodes
-from rider_bench.methods.rider.heads import FRONT_SECTORS
+from rider_bench.methods.rider.diagnostics import front_clearance_label
 from rider_bench.methods.rider.stop_diagnosis import drive
 
 
@@ -32,11 +32,6 @@ def commanded_speeds(action: np.ndarray, cfg) -> np.ndarray:
     """The (T,) commanded speeds (m/s) of an episode's (T, 2) normalised actions."""
     action = torch.from_numpy(np.asarray(action, dtype=np.float32))
     return scale_action(action, cfg.max_speed, cfg.max_omega, cfg.reverse_fraction)[:, 0].numpy()
-
-
-def front_clearance(arrays) -> np.ndarray:
-    """(T,) true footprint clearance ahead (the three front sectors' minimum), metres."""
-    return arrays["clearance"][:, FRONT_SECTORS].min(axis=1)
 
 
 def reverse_summary(speeds: np.ndarray, front: np.ndarray) -> dict:
@@ -63,7 +58,8 @@ def main(argv: list[str] | None = None) -> None:
     cfg = load_checkpoint(args.checkpoint).cfg
     for variant in range(args.variants):
         _, rec = drive("urban", args.seconds, args.checkpoint, section=args.section, variant=variant)
-        summary = reverse_summary(commanded_speeds(rec.arrays["action"], cfg), front_clearance(rec.arrays))
+        summary = reverse_summary(commanded_speeds(rec.arrays["action"], cfg),
+                                  front_clearance_label(rec.arrays["clearance"]))
         print(f"mean actor, {args.section} world {variant}: {rec.reason}, {rec.progress:.1f} m, {summary}")
 
     if args.episodes_dir:
@@ -73,7 +69,7 @@ def main(argv: list[str] | None = None) -> None:
             with np.load(path) as data:  # only the small arrays: the images make whole episodes slow
                 policy = json.loads(str(data["meta"]))["policy"]
                 speeds[policy].append(commanded_speeds(data["action"], cfg))
-                fronts[policy].append(front_clearance(data))
+                fronts[policy].append(front_clearance_label(data["clearance"]))
         for policy in sorted(speeds):
             summary = reverse_summary(np.concatenate(speeds[policy]), np.concatenate(fronts[policy]))
             print(f"recorded, {policy} ({len(speeds[policy])} episodes): {summary}")

@@ -265,6 +265,29 @@ def test_training_rehearsals_go_on_past_a_reached_waypoint_only_with_route_ahead
         replace(CFG, route_ahead_m=-1.0)
 
 
+def test_held_rollouts_of_a_route_ahead_model_see_the_route_go_on_as_its_training_did():
+    """The diagnostics (stop_diagnosis, the pocket and hazard probes) score held commands with
+    `held_command_returns` and no continuation of their own: a checkpoint trained with the route
+    going on past the waypoint is scored with it too, and one trained without is not."""
+    from rider_bench.methods.rider.rehearsal import held_command_returns, route_ahead
+    from rider_bench.rewards import FINAL_WEIGHTS
+
+    commands = torch.tensor([[0.0, 0.0], [-1.0, 0.0]])  # 1.5 m/s straight, standing; whole horizon
+    holds = torch.tensor([CFG.horizon, CFG.horizon])
+    z0, waypoint = torch.tensor([[100.0, 0, 0, 0]]).expand(2, -1), torch.tensor([[1.2, 0.0]]).expand(2, -1)
+    goes_on = replace(CFG, route_ahead_m=10.0)
+
+    def score(cfg, **kwargs):
+        return held_command_returns(WallAhead(cfg), Actor(cfg), z0, waypoint, commands, holds, FINAL_WEIGHTS,
+                                    cfg, **kwargs)
+
+    explicit = score(goes_on, waypoint_after0=route_ahead(waypoint, 10.0))
+    assert torch.allclose(score(goes_on), explicit)  # left out, the trained continuation is used
+    assert explicit[0] > explicit[1] + 5  # so driving through the waypoint is not scored as a loss
+    lone = score(CFG)
+    assert lone[1] > lone[0]  # a model trained on the lone waypoint is scored on it alone
+
+
 def test_rider_select_scores_its_plans_with_the_route_going_on_past_the_waypoint(monkeypatch):
     from rider_bench.methods.rider import selection
     from rider_bench.methods.rider.rehearsal import route_ahead

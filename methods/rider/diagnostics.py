@@ -133,8 +133,9 @@ def nearest_depth_above_horizon(depth: np.ndarray) -> np.ndarray:
     return depth[:, :_rows_above_horizon()].reshape(len(depth), -1).min(1)
 
 
-def front_clearance_label(clearance: np.ndarray, cap: float) -> np.ndarray:
-    """(N, 8) sector clearance labels (m) -> (N,) the nearest of the three front sectors, capped."""
+def front_clearance_label(clearance: np.ndarray, cap: float = np.inf) -> np.ndarray:
+    """(N, 8) sector clearance labels (m) -> (N,) the nearest of the three front sectors, capped at
+    `cap` (the head's range) where it is compared with the head."""
     return np.minimum(clearance[:, FRONT_SECTORS], cap).min(1)
 
 

@@ -240,7 +240,7 @@ def imagine(model: ImaginationModel, actor: Actor, z0: torch.Tensor, waypoint0: 
     `differentiable` keeps the graph from the actor's reparameterised actions to every reward."""
     with torch.set_grad_enabled(differentiable):
         z, wp, swept = z0, waypoint0, start_map(model, z0, cfg)
-        after = route_ahead(waypoint0, cfg.route_ahead_m) if cfg.route_ahead_m > 0 else None
+        after = trained_continuation(waypoint0, cfg)
         zs, goals, pres, rewards, conts = [z], [goal_features(wp, cfg.goal_feature_range)], [], [], []
         entropies: list[torch.Tensor] = []
         terms: dict[str, list[torch.Tensor]] = {}
@@ -280,7 +280,8 @@ def held_command_returns(model: ImaginationModel, actor: Actor, z0: torch.Tensor
     dict, receives "waypoint" (N, 2): the goal waypoint in the robot frame where each rollout ends.
     `waypoint_after0` (N, 2), when given, is the waypoint the route continues to: it takes the
     goal's place once the imagined robot has come within the switching radius of the goal,
-    measured along the route as the harness measures it (`pass_waypoint`)."""
+    measured along the route as the harness measures it (`pass_waypoint`); left out, it is the
+    continuation the model's training rehearsals assumed (`trained_continuation`)."""
     return held_command_rollout(model, actor, z0, waypoint0, commands, holds, weights, cfg, critic,
                                 continuation_discount, breakdown, end, waypoint_after0)[0]
 
@@ -299,7 +300,8 @@ def held_command_rollout(model: ImaginationModel, actor: Actor, z0: torch.Tensor
     `continuation_discount`). An arc danger that looks past the step counts one obstacle on several
     steps, so 1 - alive_H reads risk high rather than low."""
     z, wp, swept = z0, waypoint0, start_map(model, z0, cfg)
-    after = waypoint_after0
+    # scored as the model was trained: diagnostics of a route-ahead checkpoint see the route go on
+    after = trained_continuation(waypoint0, cfg) if waypoint_after0 is None else waypoint_after0
     total, alive = torch.zeros(len(z0)), torch.ones(len(z0))
     for t in range(cfg.horizon):
         goal = goal_features(wp, cfg.goal_feature_range)
@@ -329,6 +331,12 @@ def route_ahead(waypoint: torch.Tensor, metres: float) -> torch.Tensor:
     it: where a rehearsal assumes the route goes on (`pass_waypoint`), since a planner sees only
     the next waypoint."""
     return waypoint + metres * waypoint / waypoint.norm(dim=-1, keepdim=True).clamp_min(1e-6)
+
+
+def trained_continuation(waypoint: torch.Tensor, cfg: RiderConfig) -> torch.Tensor | None:
+    """The route's continuation that training rehearsals assume past each waypoint (N, 2):
+    `route_ahead` by `cfg.route_ahead_m`, or None (the route ends at the waypoint) when that is 0."""
+    return route_ahead(waypoint, cfg.route_ahead_m) if cfg.route_ahead_m > 0 else None
 
 
 def pass_waypoint(waypoint: torch.Tensor, after: torch.Tensor, cfg: RiderConfig) -> torch.Tensor:

@@ -26,8 +26,8 @@ from rider_bench.methods.rider.behavior import scale_action
 from rider_bench.methods.rider.diagnostics import (
     command_returns,
     episode_latents,
-    front_clearance_head,
     front_clearance_label,
+    front_clearance_of,
 )
 from rider_bench.methods.rider.ensemble import RiderEnsemblePlanner, member_returns
 from rider_bench.methods.rider.stop_diagnosis import drive
@@ -55,7 +55,7 @@ def main() -> None:
     with torch.no_grad():
         ttc = nets.model.time_to_collision(z, action) * cfg.ttc_cap
         heads = nets.model.state_heads(z)
-    front_pred = front_clearance_head(nets.model, z, cfg.clearance_cap)
+    front_pred = front_clearance_of(heads, cfg.clearance_cap)  # the heads read once
     front_true = front_clearance_label(rec.arrays["clearance"])
     for t in range(max(0, rec.length - args.frames), rec.length):
         v, w = scale_action(action[t], cfg.max_speed, cfg.max_omega, cfg.reverse_fraction).tolist()

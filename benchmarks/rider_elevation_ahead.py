@@ -19,7 +19,7 @@ import numpy as np
 
 from rider_bench.methods.rider.config import RiderConfig
 from rider_bench.methods.rider.rendered import RENDERED_KEYS, ApproachRenderer
-from rider_bench.planner import ELEVATION_RESOLUTION, ELEVATION_SHAPE
+from rider_bench.planner import ELEVATION_SHAPE
 from rider_bench.sim.danger import footprint_distances
 from rider_bench.worlds.variants import load_variant
 
@@ -33,11 +33,13 @@ def point(text: str) -> tuple[float, float]:
     return x, y
 
 
-def grid_lines(elevation: np.ndarray, known: np.ndarray, ahead_m: float, side_m: float) -> list[str]:
-    """The grid's cells from `ahead_m` in front down to the robot, left (+y) to right (-y)."""
+def grid_lines(elevation: np.ndarray, known: np.ndarray, cell_xy: np.ndarray, ahead_m: float,
+               side_m: float) -> list[str]:
+    """The grid's cells from `ahead_m` in front down to the robot, left (+y) to right (-y);
+    `cell_xy` (rows * cols, 2) is the mapper's own robot-frame cell centres."""
     rows, cols = ELEVATION_SHAPE
-    x_of = (np.arange(rows) - (rows - 1) / 2) * ELEVATION_RESOLUTION
-    y_of = (np.arange(cols) - (cols - 1) / 2) * ELEVATION_RESOLUTION
+    centres = cell_xy.reshape(rows, cols, 2)
+    x_of, y_of = centres[:, 0, 0], centres[0, :, 1]
     picked_rows = [i for i in range(rows - 1, -1, -1) if 0 <= x_of[i] <= ahead_m]
     picked_cols = [j for j in range(cols - 1, -1, -1) if abs(y_of[j]) <= side_m]
     lines = ["x ahead | " + " ".join(f"{y_of[j]:+5.2f}" for j in picked_cols) + "   (y, m; + left)"]
@@ -68,7 +70,8 @@ def main() -> None:
     x, y = args.path[-1]
     print(f"{args.world} {args.section} world {args.variant}, robot at ({x:.1f}, {y:.1f}), "
           f"heading {args.yaw_deg:.0f} deg; elevation (m) relative to the robot's ground, '?' not seen")
-    print("\n".join(grid_lines(frames["elevation"][-1], frames["known"][-1], args.ahead, args.side)))
+    print("\n".join(grid_lines(frames["elevation"][-1], frames["known"][-1], renderer.sensors.mapper.cell_xy,
+                               args.ahead, args.side)))
     here = [(x, y, "robot")]
     if args.near is not None:
         for o in world.obstacles:

@@ -18,9 +18,11 @@ from __future__ import annotations
 import argparse
 
 import numpy as np
+from speed_profile import speeds as path_speeds  # benchmarks/, on the path when run as a script
 
 from rider_bench.sim.route import RouteTracker
 from rider_bench.store import Store, parse_path
+from rider_bench.trial import EpisodeConfig
 from rider_bench.worlds.variants import load_variant
 
 SPEED_BINS_M = np.array([0, 1, 2, 3, 5, 8, 12, 20, 40])
@@ -52,13 +54,12 @@ def speed_by_waypoint_distance(trials) -> dict[int, list[float]]:
     speeds: dict[int, list[float]] = {k: [] for k in range(len(SPEED_BINS_M) - 1)}
     for row in trials[trials["outcome"] == "success"].itertuples():
         path, tracker = parse_path(row.path), tracker_for(row)
-        dt = row.time / (len(path) - 1)
-        for here, there in zip(path[:-1], path[1:], strict=True):
+        for here, speed in zip(path[:-1], path_speeds(row.path, EpisodeConfig.path_period), strict=True):
             tracker.update(*here)
             distance = float(np.hypot(*(tracker.points[tracker.waypoint_index] - here)))
             k = int(np.searchsorted(SPEED_BINS_M, distance, side="right")) - 1
             if k in speeds:
-                speeds[k].append(float(np.hypot(*(there - here))) / dt)
+                speeds[k].append(float(speed))
     return speeds
 
 

@@ -142,7 +142,12 @@ def front_clearance_label(clearance: np.ndarray, cap: float = np.inf) -> np.ndar
 @torch.no_grad()
 def front_clearance_head(model, z: torch.Tensor, cap: float) -> np.ndarray:
     """(N, q) latents -> (N,) the clearance head's front clearance (m), as `front_clearance_label`."""
-    return (model.state_heads(z).clearance[:, FRONT_SECTORS] * cap).min(1).values.numpy()
+    return front_clearance_of(model.state_heads(z), cap)
+
+
+def front_clearance_of(heads, cap: float) -> np.ndarray:
+    """`front_clearance_head` from state heads already evaluated (N,)."""
+    return (heads.clearance[:, FRONT_SECTORS] * cap).min(1).values.numpy()
 
 
 @torch.no_grad()

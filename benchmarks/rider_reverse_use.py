@@ -1,7 +1,8 @@
 """Does a RIDER actor that may reverse (`reverse_fraction` > 0) use it, and where?
 
 docs/rider.md ("Measured: a little reverse at gamma 0.99") quotes these figures. Two sources:
-- the mean actor (`rider`, as the benchmark executes it) driven on `--variants` worlds of a
+- the `rider` planner (as the benchmark executes it: the actor's mean until session 27, a draw
+  since) driven on `--variants` worlds of a
   section at the training rates (`stop_diagnosis.drive`, seed 0): the share of its commands with
   v < 0, and how close the nearest obstacle (true front wedge clearance) was when it reversed;
 - with `--episodes-dir`, the run's recorded episodes (the rounds' actor, which samples its
@@ -60,7 +61,7 @@ def main(argv: list[str] | None = None) -> None:
         _, rec = drive("urban", args.seconds, args.checkpoint, section=args.section, variant=variant)
         summary = reverse_summary(commanded_speeds(rec.arrays["action"], cfg),
                                   front_clearance_label(rec.arrays["clearance"]))
-        print(f"mean actor, {args.section} world {variant}: {rec.reason}, {rec.progress:.1f} m, {summary}")
+        print(f"rider, {args.section} world {variant}: {rec.reason}, {rec.progress:.1f} m, {summary}")
 
     if args.episodes_dir:
         speeds: dict[str, list] = defaultdict(list)

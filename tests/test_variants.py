@@ -114,3 +114,23 @@ def test_world_instances_run_as_variant_0(tmp_path):
     summary = run_trials(RunRequest(world, ["pursuit"], trials=1, db=tmp_path / "r.sqlite", executor="inline",
                                     trial_function=TARGET))
     assert [k.variant for k, _ in summary.results] == [0]
+
+
+def test_variant_feasibility_drives_the_expert_and_reports_how_each_world_ended():
+    """benchmarks/variant_feasibility.py's trial and line: a goal on an open flat world, and an
+    ending with its place and kind where the route runs into a wall."""
+    import sys
+    from pathlib import Path
+
+    from rider_bench.worlds.testing import flat_world
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
+    try:
+        from variant_feasibility import drive_expert, line
+    finally:
+        sys.path.pop(0)
+    r = drive_expert(flat_world(route_length=8.0))
+    assert r["reason"] == "goal" and r["cause"] is None and 4.0 < r["distance_m"] < 12.0  # goal tolerance
+    assert line("flat", r).startswith(f"flat: seed {r['seed']}, route 8 m: goal after ")
+    failed = dict(r, reason="stuck", cause={"kind": "mud", "x": 1.25, "y": -2.0})
+    assert line("w", failed).endswith("at (1.2, -2.0), mud")

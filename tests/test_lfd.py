@@ -180,6 +180,30 @@ def test_route_features_follow_the_route_polyline():
 
 
 @pytest.mark.slow
+def test_expert_keeps_its_footprint_off_a_trench_beside_its_route():
+    """Ground too steep to drive is kept clear of like an obstacle: a plan along a trench's lip
+    once had the wheels over it (docs/worlds.md, "Generated variants the privileged expert finishes")."""
+    from rider_bench.methods.expert import ExpertPlanner
+    from rider_bench.worlds.testing import flat_world
+
+    def trench(x, y):  # 1 m deep, its near lip 0.6 m left of the straight route
+        return np.where((np.abs(y - 1.6) < 1.0) & (x > 3.0) & (x < 9.0), -1.0, 0.0)
+
+    world = flat_world(route_length=12.0, heights=trench)
+    expert = ExpertPlanner()
+    expert.reset_with_world(Task(world="flat", section="test", waypoints=world.route, start_pose=np.zeros(3)),
+                            world)
+    grid_y, grid_x = np.gradient(world.heights.astype(np.float64), world.resolution)
+    steep = np.hypot(grid_x, grid_y) > expert.cfg.path.max_slope
+    iy, ix = np.nonzero(steep)
+    cells = np.c_[world.origin[0] + (ix + 0.5) * world.resolution,
+                  world.origin[1] + (iy + 0.5) * world.resolution]
+    gap = np.min(np.linalg.norm(expert.path[:, None, :] - cells[None, :, :], axis=2), axis=1)
+    assert gap.min() >= expert.cfg.path.half_width + expert.cfg.path.margin - world.resolution
+    assert expert.path[:, 1].min() < -0.3  # it moved over, away from the lip, to keep that
+    assert np.linalg.norm(expert.path[-1] - world.route[-1]) < 0.5
+
+
 def test_expert_plans_around_a_pole_and_reaches_the_goal():
     from rider_bench.methods.expert import ExpertPlanner
     from rider_bench.sim.episode import run_trial

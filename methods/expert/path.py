@@ -91,14 +91,18 @@ class PlanningGrid:
                 continue
             occupied[iy0:iy1, ix0:ix1] |= _rasterize_obstacle(ob, gx[iy0:iy1, ix0:ix1], gy[iy0:iy1, ix0:ix1],
                                                                     0.5 * res)
-        no_obstacle = np.full((h, w), 1e3)
-        clearance = ndimage.distance_transform_edt(~occupied) * res if occupied.any() else no_obstacle
-
         # Slope from the world's height grid (its own resolution), sampled onto the planning grid.
         gy_h, gx_h = np.gradient(world.heights.astype(np.float64), world.resolution)
         slope_world = np.hypot(gx_h, gy_h)
         iy, ix = world.cell_of(gx, gy)
         slope = slope_world[iy, ix]
+        # Ground too steep to drive is kept clear of like an obstacle: blocking only the centre's
+        # cell let plans run along a trench's lip with the wheels 0.7 m to the side over it
+        # (docs/worlds.md, "Generated variants the privileged expert finishes").
+        occupied |= slope > cfg.max_slope
+
+        no_obstacle = np.full((h, w), 1e3)
+        clearance = ndimage.distance_transform_edt(~occupied) * res if occupied.any() else no_obstacle
 
         blocked = (clearance < cfg.half_width + cfg.margin) | (speed <= 0.0) | (slope > cfg.max_slope)
         prox = cfg.proximity_cost * np.clip(1.0 - (clearance - cfg.half_width) / cfg.comfort, 0.0, 1.0)

@@ -201,3 +201,25 @@ def test_privileged_sees_an_obstacle_ahead_in_sector_zero():
     assert priv.obstacle_distances.shape == (1,)
     assert priv.route_remaining > 14.0 and priv.waypoint_index == 1
     assert abs(priv.heading_error) < 0.1
+
+
+def test_slope_climb_script_shows_the_slip_floor_holding_slow_wheels_back_on_mud():
+    """benchmarks/robot_slope_climb.py (docs/simulation.md, "Slow wheels on soft ground"): a slope
+    slows the robot, and with the slip ratio's 1 m/s floor a 0.3 m/s command on a mud slope
+    reaches less than with a 0.1 m/s floor, where a wheel can slide at full slip."""
+    import dataclasses
+    import sys
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
+    try:
+        from robot_slope_climb import climb_speed
+    finally:
+        sys.path.pop(0)
+    from rider_bench.sim.tyres import TyreParams
+
+    flat = climb_speed("grass", 0.0, 1.0, TyreParams())
+    assert 0.9 < flat <= 1.05  # it holds the command on level grass
+    floored = climb_speed("mud", 10.0, 0.3, TyreParams())
+    assert floored < climb_speed("mud", 0.0, 0.3, TyreParams())
+    assert floored < climb_speed("mud", 10.0, 0.3, dataclasses.replace(TyreParams(), low_speed=0.1)) - 0.05

@@ -1,15 +1,16 @@
 """How a trial ends on rough ground: the robot's own mechanics at its end, from the simulator.
 
-Drives a planner on a section's route (the protocol's rates, trial seeds as `rider-bench run`
-gives them) and prints, per trial, how it ended and then: pitch and roll; each wheel's load and
-the body's own ground contact force, averaged over the last 2 s (a body that carries weight is
-high-centred); the rise of the ground within 1 m ahead of the front axle (a step taller than
-the wheel radius, 0.3 m, is a wall to the wheels) and the ground under the front axle over the
-ground under the rear one; whether the pitch is past what the ground's grip holds (atan mu);
-the mean commanded and true speed over the last 10 s (a wheel slower than the tyre model's slip
-floor V0 pulls with at most u / V0 of its grip: docs/simulation.md, "Slow wheels on soft
-ground"). `--low-speed` drives the same trials
-with another V0: a counterfactual, not the benchmark's robot.
+Drives a planner on a section's route at the protocol's rates and prints, per trial, how it ended
+and then: pitch and roll; each wheel's load and the body's own ground contact force, averaged over
+the last 2 s (a body that carries weight is high-centred); the rise of the ground within 1 m ahead
+of the front axle (a step taller than the wheel radius, 0.3 m, is a wall to the wheels) and the
+ground under the front axle over the ground under the rear one; whether the pitch is past what the
+ground's grip holds (atan mu); the mean commanded and true speed over the last 10 s (a wheel
+slower than the tyre model's slip floor V0 pulls with at most u / V0 of its grip:
+docs/simulation.md, "Slow wheels on soft ground"). `--low-speed` drives the same trials with
+another V0: a counterfactual, not the benchmark's robot. `--seeds` are episode seeds as given;
+`--trials 0 1 2 3 4` replays the protocol's own trials (trial index i of `rider-bench run --seed
+0` has episode seed `identity.trial_seed(0, i)`), so its endings are the stored ones.
 
 docs/rider.md ("Measured: what ends RIDER's marsh trials") quotes:
 
@@ -17,6 +18,8 @@ docs/rider.md ("Measured: what ends RIDER's marsh trials") quotes:
     .venv/bin/python benchmarks/trial_end_mechanics.py --planner rider --world marsh --seeds 0 1 \\
         --checkpoint results/checkpoints/rider_steps_route_ahead_seed1.pt
     ... --low-speed 0.1   # the same trials with a 0.1 m/s slip floor
+    .venv/bin/python benchmarks/trial_end_mechanics.py --planner rider --world marsh --variant 1 \\
+        --trials 0 1 2 3 4   # the extended table's trials of generated marsh world 1
 """
 
 from __future__ import annotations
@@ -30,6 +33,7 @@ from concurrent.futures import ProcessPoolExecutor
 import numpy as np
 import pybullet as p
 
+from rider_bench.identity import trial_seed
 from rider_bench.planner import Planner
 from rider_bench.registry import load_planner
 from rider_bench.sim.episode import Episode
@@ -139,18 +143,26 @@ def reading(r: dict) -> str:
     return "; ".join(words) or "none of these"
 
 
+def episode_seeds(seeds: list[int], trials: list[int] | None, run_seed: int = 0) -> list[int]:
+    """The episode seeds to drive: `seeds` as given, or those of the protocol's trial indices."""
+    return list(seeds) if trials is None else [trial_seed(run_seed, i) for i in trials]
+
+
 def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--planner", default="rider")
     ap.add_argument("--checkpoint", default=None)
     ap.add_argument("--world", default="marsh")
     ap.add_argument("--variant", type=int, default=0, help="0: the section's own world")
-    ap.add_argument("--seeds", type=int, nargs="+", default=[0, 1])
+    ap.add_argument("--seeds", type=int, nargs="+", default=[0, 1], help="episode seeds as given")
+    ap.add_argument("--trials", type=int, nargs="+", default=None,
+                    help="trial indices of `rider-bench run --seed 0`: the protocol's trials (not --seeds)")
     ap.add_argument("--low-speed", type=float, default=None, help="V0 in m/s (default: the robot's own)")
     ap.add_argument("--workers", type=int, default=2)
     args = ap.parse_args(argv)
 
-    jobs = [(args.planner, args.checkpoint, args.world, args.variant, s, args.low_speed) for s in args.seeds]
+    seeds = episode_seeds(args.seeds, args.trials)
+    jobs = [(args.planner, args.checkpoint, args.world, args.variant, s, args.low_speed) for s in seeds]
     with ProcessPoolExecutor(min(args.workers, len(jobs))) as pool:
         for r in pool.map(drive, *zip(*jobs, strict=True)):
             print(f"{args.planner} {args.world} variant {args.variant} seed {r['seed']} (V0 {r['v0']} m/s): "

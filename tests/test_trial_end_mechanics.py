@@ -46,3 +46,17 @@ def test_reading_names_each_mechanism_by_its_threshold():
     assert "slip floor" in mechanics.reading({**base, "command_v": 0.3})
     assert "pitched 34 deg, past the 29 deg" in mechanics.reading({**base, "pitch_deg": -34.0})
     assert "axles 0.65 m apart" in mechanics.reading({**base, "axle_rise": -0.65})
+
+
+def test_trial_indices_give_the_episode_seeds_the_protocol_runs():
+    from rider_bench.runner import plan_trials
+    from rider_bench.trial import EpisodeConfig
+
+    class _Ident:  # the planner identity plan_trials reads
+        name = label = "pursuit"
+        config_hash = checkpoint_sha = ""
+
+    specs = plan_trials(flat_world(route_length=20.0), "eval", [_Ident()], trials=3, seed=0,
+                        config=EpisodeConfig())
+    assert mechanics.episode_seeds([0, 1], [0, 1, 2]) == [spec.key.seed for spec in specs]
+    assert mechanics.episode_seeds([5, 7], None) == [5, 7]  # --seeds are used as given

@@ -63,7 +63,7 @@ def drive(world: World, seconds: float, render: bool, cfg: EpisodeConfig) -> dic
             priv = out.privileged
             frames += out.obs is not None
             if render and out.obs is not None and len(states) < 60 and frames % 3 == 0:
-                states.append(ep._true_state())
+                states.append(ep.true_state())
         cpu += time.process_time() - c0
         wall += time.perf_counter() - w0
         sim += ep.time

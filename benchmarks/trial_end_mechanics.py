@@ -105,7 +105,7 @@ def drive_world(world: World, planner: Planner, seed: int, low_speed: float | No
             commands.append((ep.time, float(action.v), outcome.privileged.speed))
             contacts.append((body_ground_force(ep), list(ep.robot.wheel_loads)))
         result = ep.result()
-        state = ep._true_state()
+        state = ep.true_state()
         x, y = float(state.position[0]), float(state.position[1])
         roll, pitch, _ = (float(v) for v in state.rpy)
         rise, axle_rise = ground_rises(terrain, state)

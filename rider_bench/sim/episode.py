@@ -131,7 +131,7 @@ class Episode:
         self.distance = 0.0
         self.wall_start = wallclock.perf_counter()
         self.wall_time = 0.0
-        state = self._true_state()
+        state = self.true_state()
         self.prev_velocity = state.linear_velocity.copy()
         self.acceleration = np.zeros(3)
         self.last_xy = state.position[:2].copy()
@@ -163,7 +163,7 @@ class Episode:
             if self._physics_tick_failure():
                 break
         self.time = self.physics_steps * self.physics_dt
-        state = self._true_state()
+        state = self.true_state()
         self._account_motion(state)
         if not self.done:
             self._control_tick_checks(state)
@@ -180,12 +180,12 @@ class Episode:
             self._end(reason)
             self.error = error
             if self.robot is not None:
-                self._finish_path(self._true_state())
+                self._finish_path(self.true_state())
 
     def result(self) -> TrialResult:
         if self._task is None:
             raise RuntimeError("call reset() first")
-        state = self._true_state()
+        state = self.true_state()
         gx, gy = self._task.goal
         reason = self.reason or "timeout"
         cause = None
@@ -202,7 +202,7 @@ class Episode:
             cause=cause)
 
     def privileged(self) -> Privileged:
-        return self._privileged(self._true_state())
+        return self._privileged(self.true_state())
 
     def close(self) -> None:
         if not self._closed:
@@ -289,7 +289,8 @@ class Episode:
         if self.path[-1] != last:
             self.path.append(last)
 
-    def _true_state(self) -> TrueState:
+    def true_state(self) -> TrueState:
+        """The robot's true pose and velocity now (simulator truth: analysis and labels, never a planner)."""
         pos, q = p.getBasePositionAndOrientation(self.robot.body, physicsClientId=self.client)
         lin, ang = p.getBaseVelocity(self.robot.body, physicsClientId=self.client)
         rpy = np.array(p.getEulerFromQuaternion(q))
